@@ -1,0 +1,189 @@
+//! Jerk-level dynamic output linearisation (eq. 4.8-4.13) with the null-space gradient descent on
+//! the energy cost (eq. 4.14-4.19) and, in the `extended-control` setup, the proximity effect in
+//! the allocation (eq. 5.1-5.2) and the distance-dependent resting speed (eq. 5.7-5.10).
+
+use crate::config::{ControllerConfig, VehicleConfig};
+use crate::model::allocation::{
+    jerk_drift, jerk_matrix, null_space_project, pseudo_inverse, RotorInputs, Vec12, Vec6,
+};
+use crate::model::cost::{total_cost, CostParams};
+use crate::model::proximity::{omega_rest_near_surface, ProximityLaw};
+use crate::model::{Geometry, Mat3, Rotors, Vec3, N};
+use crate::msg::{ActuatorCommand, Reference, StateEstimate};
+use crate::world::World;
+
+/// What the controller computed in its last step, for logs, telemetry and tests.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ControllerDiagnostics {
+    /// Omega_rest used by the cost for each rotor, (rad/s)^2.
+    pub omega_rest: Rotors,
+    /// The controller's own model of lambda_i (1 when it ignores the proximity effect).
+    pub lambda_model: Rotors,
+    /// H(Omega).
+    pub cost: f64,
+    /// Position error p_d - p, m.
+    pub position_error: Vec3,
+    /// Attitude error e_R of eq. 4.12.
+    pub attitude_error: Vec3,
+    /// False when A lost rank even with damping; the command then only spins the rotors up.
+    pub allocation_ok: bool,
+    /// The jerk reference [p_dddot_r; omega_ddot_r].
+    pub jerk_reference: Vec6,
+}
+
+/// The thesis controller with its own copy of the nominal model and of the world map.
+#[derive(Clone, Debug)]
+pub struct Controller {
+    geom: Geometry,
+    law: ProximityLaw,
+    map: World,
+    gains: ControllerConfig,
+    aware: bool,
+    inertia_inv: Mat3,
+    omega_min_sq: f64,
+    pub last: ControllerDiagnostics,
+}
+
+/// (4.12) e_R = 1/2 [R^T R_d - R_d^T R]_vee.
+pub fn attitude_error(r: &Mat3, r_d: &Mat3) -> Vec3 {
+    let m = (r.transpose() * r_d - r_d.transpose() * r) * 0.5;
+    Vec3::new(m[(2, 1)], m[(0, 2)], m[(1, 0)])
+}
+
+impl Controller {
+    pub fn new(vehicle: &VehicleConfig, gains: &ControllerConfig, map: World) -> Controller {
+        let geom = Geometry::from_config(vehicle);
+        let law = ProximityLaw::new(&vehicle.proximity, geom.radius_m);
+        let inertia_inv = geom.inertia.try_inverse().unwrap_or_else(Mat3::zeros);
+        let omega_rest = geom.omega_rest();
+        Controller {
+            law,
+            map,
+            aware: gains.setup.controller_has_proximity(),
+            gains: gains.clone(),
+            inertia_inv,
+            omega_min_sq: gains.omega_min_rad_s.powi(2),
+            last: ControllerDiagnostics {
+                omega_rest: [omega_rest; N],
+                lambda_model: [1.0; N],
+                cost: 0.0,
+                position_error: Vec3::zeros(),
+                attitude_error: Vec3::zeros(),
+                allocation_ok: true,
+                jerk_reference: Vec6::zeros(),
+            },
+            geom,
+        }
+    }
+
+    pub fn geometry(&self) -> &Geometry {
+        &self.geom
+    }
+
+    /// Changes the gains live (e.g. from a MAVLink PARAM_SET); the setup stays.
+    pub fn set_gains(&mut self, gains: &ControllerConfig) {
+        let setup = self.gains.setup;
+        self.gains = gains.clone();
+        self.gains.setup = setup;
+        self.omega_min_sq = gains.omega_min_rad_s.powi(2);
+    }
+
+    /// lambda_i, d lambda_i / d alpha_i and Omega_rest,i from the controller's model.
+    fn rotor_model(&self, est: &StateEstimate) -> (Rotors, Rotors, Rotors) {
+        let free = self.geom.omega_rest();
+        let (mut lambda, mut dlambda, mut rest) = ([1.0; N], [0.0; N], [free; N]);
+        if !self.aware {
+            return (lambda, dlambda, rest);
+        }
+        for i in 0..N {
+            let hub = est.p_w + est.r_wb * self.geom.rotor_pos_b[i];
+            let below = self.map.surface_below(&hub, self.geom.radius_m, &self.law);
+            let h = hub.z - below.top_z;
+            let axis = est.r_wb * self.geom.rotor_axis_b(i, est.alpha[i]);
+            let daxis = est.r_wb * self.geom.rotor_axis_b_dalpha(i, est.alpha[i]);
+            (lambda[i], dlambda[i]) = self.law.lambda_with_derivative(&axis, &daxis, h, below.coverage);
+            // (5.7) Omega_rest(d) = m g / (n c_f lambda_max(d))
+            rest[i] = omega_rest_near_surface(free, self.law.lambda_max(h, below.coverage));
+        }
+        (lambda, dlambda, rest)
+    }
+
+    /// One control step: the actuator rates of eq. 4.9 for the estimate and the reference.
+    pub fn step(&mut self, est: &StateEstimate, reference: &Reference) -> ActuatorCommand {
+        let g = &self.gains;
+        let diag3 = |k: [f64; 3], v: Vec3| Vec3::new(k[0] * v.x, k[1] * v.y, k[2] * v.z);
+
+        // (4.11) p_dddot_r = p_dddot_d + K_p1 (p_ddot_d - p_ddot) + K_p2 (p_dot_d - p_dot) + K_p3 (p_d - p)
+        let e_p = reference.p - est.p_w;
+        let jerk_lin = reference.j
+            + diag3(g.k_p1, reference.a - est.a_w)
+            + diag3(g.k_p2, reference.v - est.v_w)
+            + diag3(g.k_p3, e_p);
+
+        // (4.12)-(4.13) on SO(3); omega_d and its derivatives are mapped into the body frame.
+        let e_r = attitude_error(&est.r_wb, &reference.r);
+        let r_bd = est.r_wb.transpose() * reference.r;
+        let jerk_ang = r_bd * reference.omega_ddot
+            + diag3(g.k_w1, r_bd * reference.omega_dot - est.omega_dot_b)
+            + diag3(g.k_w2, r_bd * reference.omega - est.omega_b)
+            + diag3(g.k_w3, e_r);
+        let v = Vec6::new(jerk_lin.x, jerk_lin.y, jerk_lin.z, jerk_ang.x, jerk_ang.y, jerk_ang.z);
+
+        // (4.8) A(alpha, Omega) and b
+        let (lambda, dlambda, omega_rest) = self.rotor_model(est);
+        let omega_sq = est.omega_sq.map(|w| w.max(0.0));
+        let rotors = RotorInputs { alpha: est.alpha, omega_sq, lambda, dlambda_dalpha: dlambda };
+        let a = jerk_matrix(&self.geom, &est.r_wb, &self.inertia_inv, &rotors);
+        let (f_b, _) = self.geom.body_wrench(&omega_sq, &est.alpha, &lambda);
+        let b = jerk_drift(&self.geom, &est.r_wb, &est.omega_b, &f_b);
+
+        // (4.14)-(4.19) z = -k_H [grad H; 0]
+        let costs: [CostParams; N] = std::array::from_fn(|i| CostParams {
+            k_h1: g.k_h1,
+            k_h2: g.k_h2,
+            omega_min: self.omega_min_sq,
+            omega_rest: omega_rest[i],
+        });
+        let mut z = Vec12::zeros();
+        for i in 0..N {
+            z[i] = -g.k_h_step * costs[i].dh(omega_sq[i]);
+        }
+
+        // (4.9) [Omega_dot; omega_alpha] = A^+ (v - b) + (I - A^+ A) z
+        let (u, ok) = match pseudo_inverse(&a, g.damping) {
+            Ok(a_pinv) => (a_pinv * (v - b) + null_space_project(&a, &a_pinv, &z), true),
+            // Rank lost even with damping: only the cost acts, which drives Omega away from 0.
+            Err(_) => (z, false),
+        };
+
+        self.last = ControllerDiagnostics {
+            omega_rest,
+            lambda_model: lambda,
+            cost: total_cost(&costs, &omega_sq),
+            position_error: e_p,
+            attitude_error: e_r,
+            allocation_ok: ok,
+            jerk_reference: v,
+        };
+        let mut cmd = ActuatorCommand::default();
+        for i in 0..N {
+            cmd.omega_sq_rate[i] = u[i];
+            cmd.tilt_rate[i] = u[N + i];
+        }
+        cmd
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn attitude_error_points_from_actual_to_desired() {
+        // Desired rolled +0.1 rad about x relative to identity: e_R ~ (+0.1, 0, 0).
+        let r = Mat3::identity();
+        let r_d = *nalgebra::Rotation3::from_euler_angles(0.1, 0.0, 0.0).matrix();
+        let e = attitude_error(&r, &r_d);
+        assert!((e.x - 0.1f64.sin()).abs() < 1e-12 && e.y.abs() < 1e-12 && e.z.abs() < 1e-12);
+    }
+}

@@ -1,0 +1,29 @@
+//! # tiltsim
+//!
+//! A software-in-the-loop simulator of the variable-tilt hexarotor of the master thesis
+//! "Energy-efficient trajectory control for variable-tilt drones by exploiting the aerodynamic
+//! proximity effect close to surfaces" (`../shared/reference/thesis.md`).
+//!
+//! ## Frames and units
+//! * World frame **W**: x North, y West, z Up (the thesis frame, z up). Body frame **B**: x
+//!   Forward, y Left, z Up. MAVLink's NED and FRD are reached from W and B by
+//!   M = diag(1, -1, -1); that conversion exists only at the MAVLink boundary.
+//! * SI units everywhere. `omega_sq` is the squared rotor speed Omega = w^2 of eq. 2.8, in
+//!   (rad/s)^2; rotor speeds w are in rad/s; tilts alpha in rad.
+//! * Time is [`time::SimTime`], integer nanoseconds. Nothing in the core reads the wall clock.
+//!
+//! ## Data flow
+//! `config` -> `model` (pure equations) -> `physics` (truth) and `control` (the thesis controller,
+//! which sees only `msg::StateEstimate`) -> `sim` (lockstep loop, telemetry) -> `log`, `plot`.
+
+pub mod bench;
+pub mod config;
+pub mod control;
+pub mod log;
+pub mod model;
+pub mod msg;
+pub mod physics;
+pub mod plot;
+pub mod sim;
+pub mod time;
+pub mod world;

@@ -1,0 +1,136 @@
+//! `tiltsim`: the simulator's command line. Thin: parses arguments and calls the library.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use tiltsim::config::{self, Config, Setup};
+use tiltsim::sim::report::run_and_write;
+use tiltsim::sim::scenario::Mission;
+
+#[derive(Parser)]
+#[command(name = "tiltsim", version, about = "Variable-tilt hexarotor SITL with the proximity-aware thesis controller")]
+struct Cli {
+    /// Configuration files overlaid on the embedded defaults, in order (any of the sections
+    /// [vehicle], [controller], [world], [sim]).
+    #[arg(long = "config", global = true)]
+    config: Vec<PathBuf>,
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run the simulator (default). Until the MAVLink link lands, this flies thesis flight 1
+    /// headless in the three setups and prints the summary.
+    Run {
+        /// Where to write logs and figures.
+        #[arg(long, default_value = "out/run")]
+        out: PathBuf,
+    },
+    /// Fly the thesis flights of section 5.2 in the three control setups of chapter 5.
+    Scenario {
+        /// flight1, flight2, flight3, all, or a path to a mission file.
+        #[arg(default_value = "all")]
+        name: String,
+        /// Output directory.
+        #[arg(long, default_value = "out/scenario")]
+        out: PathBuf,
+        /// Only these setups (reference, extended-model, extended-control); default all three.
+        #[arg(long = "setup")]
+        setups: Vec<String>,
+    },
+    /// Measure the cost of a physics + control step and real-time factors.
+    Bench {
+        /// Print one JSON object instead of text.
+        #[arg(long)]
+        json: bool,
+        /// Simulated seconds for the single-vehicle run.
+        #[arg(long, default_value_t = 20.0)]
+        seconds: f64,
+        /// Number of vehicles in the fleet run.
+        #[arg(long, default_value_t = 100)]
+        fleet: usize,
+    },
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn load_config(files: &[PathBuf]) -> Result<Config, config::ConfigError> {
+    let refs: Vec<&std::path::Path> = files.iter().map(|p| p.as_path()).collect();
+    config::load(&refs)
+}
+
+fn select_missions(name: &str) -> Result<Vec<Mission>, Box<dyn std::error::Error + Send + Sync>> {
+    let builtin = Mission::builtin()?;
+    if name == "all" {
+        return Ok(builtin);
+    }
+    if let Some(m) = builtin.iter().find(|m| m.name == name) {
+        return Ok(vec![m.clone()]);
+    }
+    let path = PathBuf::from(name);
+    if path.exists() {
+        return Ok(vec![Mission::load(&path)?]);
+    }
+    Err(format!("unknown flight \"{name}\": expected flight1, flight2, flight3, all or a mission file").into())
+}
+
+fn parse_setups(names: &[String]) -> Result<Vec<Setup>, String> {
+    if names.is_empty() {
+        return Ok(Setup::ALL.to_vec());
+    }
+    names
+        .iter()
+        .map(|n| Setup::parse(n).ok_or_else(|| format!("unknown setup \"{n}\": expected reference, extended-model or extended-control")))
+        .collect()
+}
+
+fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+    let config = load_config(&cli.config)?;
+    let mut progress = |line: &str| eprintln!("{line}");
+    match cli.command.unwrap_or(Command::Run { out: PathBuf::from("out/run") }) {
+        Command::Run { out } => {
+            let missions = select_missions("flight1")?;
+            let runs = run_and_write(&config, &missions, &Setup::ALL, &out, &mut progress)?;
+            println!("{}", tiltsim::sim::report::summary_markdown(&runs));
+            eprintln!("logs and figures in {}", out.display());
+        }
+        Command::Scenario { name, out, setups } => {
+            let missions = select_missions(&name)?;
+            let setups = parse_setups(&setups)?;
+            let runs = run_and_write(&config, &missions, &setups, &out, &mut progress)?;
+            println!("{}", tiltsim::sim::report::summary_markdown(&runs));
+            eprintln!("logs, figures, summary.md and summary.json in {}", out.display());
+        }
+        Command::Bench { json, seconds, fleet } => {
+            let r = tiltsim::bench::run_bench(&config, seconds, fleet)?;
+            if json {
+                println!("{}", serde_json::to_string(&r)?);
+            } else {
+                println!(
+                    "one physics+control step: {:.0} ns ({} Hz physics, {} Hz control, log at {} Hz)\n\
+                     real-time factor, 1 vehicle: {:.0}x\nreal-time factor, {} vehicles: {:.1}x",
+                    r.ns_per_step, r.physics_rate_hz, r.control_rate_hz, r.log_rate_hz, r.realtime_factor_1, r.fleet_size, r.realtime_factor_100
+                );
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,195 @@
+//! Allocation matrices: the wrench map A_alpha (eq. 2.9-2.10) and the jerk-level allocation
+//! A(alpha, Omega) with its drift b (eq. 4.8), the damped pseudo-inverse and the null-space
+//! projection of eq. 4.9.
+
+use nalgebra::{DMatrix, SMatrix, SVector};
+
+use super::{Geometry, Mat3, Rotors, Vec3, N};
+
+/// A(alpha, Omega), 6 x 2n: rows (p_dddot, omega_b_ddot), columns (Omega_dot, omega_alpha).
+pub type JerkMatrix = SMatrix<f64, 6, { 2 * N }>;
+/// A^+ (2n x 6).
+pub type JerkPinv = SMatrix<f64, { 2 * N }, 6>;
+pub type Vec6 = SVector<f64, 6>;
+/// The actuator-rate vector [Omega_dot; omega_alpha] of eq. 4.9.
+pub type Vec12 = SVector<f64, { 2 * N }>;
+
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum AllocError {
+    #[error("A A^T is not positive definite (rank lost; smallest pivot {min_pivot:e})")]
+    RankDeficient { min_pivot: f64 },
+}
+
+/// The rotor-side inputs of the allocation: tilt alpha_i (rad), squared speed Omega_i
+/// ((rad/s)^2), and the proximity ratio lambda_i with its derivative d lambda_i / d alpha_i
+/// (lambda = 1, derivative 0 for a controller that does not model the proximity effect).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RotorInputs {
+    pub alpha: Rotors,
+    pub omega_sq: Rotors,
+    pub lambda: Rotors,
+    pub dlambda_dalpha: Rotors,
+}
+
+/// (2.9)/(2.10) A_alpha = [F(alpha); tau(alpha)], 6 x n, with thrust scaled by lambda_i (5.1).
+pub fn wrench_matrix(geom: &Geometry, alpha: &[f64], lambda: &[f64]) -> DMatrix<f64> {
+    let n = geom.rotor_count();
+    let mut a = DMatrix::zeros(6, n);
+    for i in 0..n {
+        let (f, t) = geom.wrench_column(i, alpha[i], lambda[i]);
+        a.fixed_view_mut::<3, 1>(0, i).copy_from(&f);
+        a.fixed_view_mut::<3, 1>(3, i).copy_from(&t);
+    }
+    a
+}
+
+/// d/d alpha_i of wrench column i: force c_f (lambda' a + lambda a'), torque likewise plus the
+/// drag term k_i c_tau a'.
+fn wrench_column_dalpha(geom: &Geometry, i: usize, alpha: f64, lambda: f64, dlambda: f64) -> (Vec3, Vec3) {
+    let a = geom.rotor_axis_b(i, alpha);
+    let da = geom.rotor_axis_b_dalpha(i, alpha);
+    let df = (a * dlambda + da * lambda) * geom.c_f;
+    let dt = geom.rotor_pos_b[i].cross(&df) + da * (geom.spin[i] * geom.c_tau);
+    (df, dt)
+}
+
+/// (4.8) A(alpha, Omega) = J_R [J_alpha(alpha), sum_i d j_i / d alpha_i Omega_i], with
+/// J_R = blockdiag(R_B^W / m, J^-1).
+pub fn jerk_matrix(geom: &Geometry, r_wb: &Mat3, inertia_inv: &Mat3, rotors: &RotorInputs) -> JerkMatrix {
+    let mut a = JerkMatrix::zeros();
+    let r_over_m = r_wb / geom.mass_kg;
+    for i in 0..N {
+        let (f, t) = geom.wrench_column(i, rotors.alpha[i], rotors.lambda[i]);
+        let (df, dt) =
+            wrench_column_dalpha(geom, i, rotors.alpha[i], rotors.lambda[i], rotors.dlambda_dalpha[i]);
+        a.fixed_view_mut::<3, 1>(0, i).copy_from(&(r_over_m * f));
+        a.fixed_view_mut::<3, 1>(3, i).copy_from(&(inertia_inv * t));
+        a.fixed_view_mut::<3, 1>(0, N + i)
+            .copy_from(&(r_over_m * df * rotors.omega_sq[i]));
+        a.fixed_view_mut::<3, 1>(3, N + i)
+            .copy_from(&(inertia_inv * dt * rotors.omega_sq[i]));
+    }
+    a
+}
+
+/// (4.8) b = [R_dot F(alpha) Omega / m; 0], R_dot = R [omega_b]x. The thesis' simplified model
+/// drops the gyroscopic term, so the angular block is zero.
+pub fn jerk_drift(geom: &Geometry, r_wb: &Mat3, omega_b: &Vec3, f_b: &Vec3) -> Vec6 {
+    let r_dot = r_wb * omega_b.cross_matrix();
+    let lin = r_dot * f_b / geom.mass_kg;
+    Vec6::new(lin.x, lin.y, lin.z, 0.0, 0.0, 0.0)
+}
+
+/// A^+ = A^T (A A^T + damping I)^-1. With damping 0 this is the Moore-Penrose inverse of a
+/// full-row-rank A; a small damping keeps it bounded when A nears rank loss (Omega_i -> 0).
+pub fn pseudo_inverse(a: &JerkMatrix, damping: f64) -> Result<JerkPinv, AllocError> {
+    let mut aat = a * a.transpose();
+    for k in 0..6 {
+        aat[(k, k)] += damping;
+    }
+    let chol = nalgebra::Cholesky::new(aat).ok_or(AllocError::RankDeficient { min_pivot: 0.0 })?;
+    let l = chol.l_dirty();
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+    for k in 0..6 {
+        lo = lo.min(l[(k, k)] * l[(k, k)]);
+        hi = hi.max(l[(k, k)] * l[(k, k)]);
+    }
+    if !(lo > 1e-14 * hi) {
+        return Err(AllocError::RankDeficient { min_pivot: lo });
+    }
+    // A^+ = A^T X with (A A^T) X = I, solved as X^T = (A A^T)^-1 A (A A^T is symmetric).
+    let x = chol.solve(a);
+    Ok(x.transpose())
+}
+
+/// (4.9) null-space term (I - A^+ A) z, without forming the 2n x 2n projector.
+pub fn null_space_project(a: &JerkMatrix, a_pinv: &JerkPinv, z: &Vec12) -> Vec12 {
+    z - a_pinv * (a * z)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::default_config;
+
+    fn thesis() -> Geometry {
+        Geometry::from_config(&default_config().unwrap().vehicle)
+    }
+
+    #[test]
+    fn wrench_matrix_at_zero_tilt_matches_hand_matrix() {
+        // alpha = 0: every axis is e3. Force rows: (0, 0, c_f). Torque: O_i x e3 c_f + k_i c_tau e3
+        // = (L sin b_i, -L cos b_i, 0) c_f + (0, 0, k_i c_tau).
+        let g = thesis();
+        let a = wrench_matrix(&g, &[0.0; 6], &[1.0; 6]);
+        let (cf, ct, l) = (1e-3, 1e-6, 0.5);
+        let s3 = 3f64.sqrt() / 2.0;
+        #[rustfmt::skip]
+        let hand = DMatrix::from_row_slice(6, 6, &[
+            0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+            0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+            cf, cf, cf, cf, cf, cf,
+            0.0, l * s3 * cf, l * s3 * cf, 0.0, -l * s3 * cf, -l * s3 * cf,
+            -l * cf, -l * 0.5 * cf, l * 0.5 * cf, l * cf, l * 0.5 * cf, -l * 0.5 * cf,
+            ct, -ct, ct, -ct, ct, -ct,
+        ]);
+        assert!((a - hand).abs().max() < 1e-15);
+    }
+
+    #[test]
+    fn wrench_matrix_of_a_tilted_rotor_matches_hand_column() {
+        // Rotor 2 (arm 60 deg) tilted 30 deg: axis = (sin60 sin30, -cos60 sin30, cos30)
+        // = (0.4330, -0.25, 0.8660). O_2 = (0.25, 0.4330, 0). Spin k_2 = -1.
+        let g = thesis();
+        let mut alpha = [0.0; 6];
+        alpha[1] = 30f64.to_radians();
+        let a = wrench_matrix(&g, &alpha, &[1.0; 6]);
+        let s3 = 3f64.sqrt() / 2.0;
+        let axis = Vec3::new(s3 * 0.5, -0.25, s3);
+        let o = Vec3::new(0.25, 0.5 * s3, 0.0);
+        // O x axis by hand: (o_y a_z - 0, 0 - o_x a_z, o_x a_y - o_y a_x)
+        let oxa = Vec3::new(o.y * axis.z, -o.x * axis.z, o.x * axis.y - o.y * axis.x);
+        let force = axis * 1e-3;
+        let torque = oxa * 1e-3 - axis * 1e-6;
+        for k in 0..3 {
+            assert!((a[(k, 1)] - force[k]).abs() < 1e-15);
+            assert!((a[(3 + k, 1)] - torque[k]).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn jerk_matrix_tilt_block_is_the_derivative_of_the_wrench() {
+        let g = thesis();
+        let inv = g.inertia.try_inverse().unwrap();
+        let r = *nalgebra::Rotation3::from_euler_angles(0.1, -0.2, 0.3).matrix();
+        let rotors = RotorInputs {
+            alpha: [0.1, -0.2, 0.3, 0.0, 0.05, -0.4],
+            omega_sq: [3000.0, 3100.0, 3200.0, 3300.0, 3400.0, 3500.0],
+            lambda: [1.0; 6],
+            dlambda_dalpha: [0.0; 6],
+        };
+        let a = jerk_matrix(&g, &r, &inv, &rotors);
+        // Finite difference of (R f / m, J^-1 tau) with respect to alpha_i, times Omega_i.
+        let h = 1e-7;
+        for i in 0..6 {
+            let mut up = rotors.alpha;
+            let mut dn = rotors.alpha;
+            up[i] += h;
+            dn[i] -= h;
+            let (fu, tu) = g.body_wrench(&rotors.omega_sq, &up, &rotors.lambda);
+            let (fd, td) = g.body_wrench(&rotors.omega_sq, &dn, &rotors.lambda);
+            let dlin = r * (fu - fd) / (2.0 * h) / g.mass_kg;
+            let dang = inv * (tu - td) / (2.0 * h);
+            for k in 0..3 {
+                assert!((a[(k, 6 + i)] - dlin[k]).abs() < 1e-6, "lin {i} {k}");
+                assert!((a[(3 + k, 6 + i)] - dang[k]).abs() < 1e-6, "ang {i} {k}");
+            }
+        }
+    }
+
+    #[test]
+    fn pseudo_inverse_fails_cleanly_on_a_zero_matrix() {
+        let err = pseudo_inverse(&JerkMatrix::zeros(), 0.0).unwrap_err();
+        assert!(matches!(err, AllocError::RankDeficient { .. }));
+    }
+}

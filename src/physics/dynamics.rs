@@ -1,0 +1,88 @@
+//! x_dot = f(x, u): Newton-Euler rigid body (eq. 2.3) plus first-order actuator states.
+
+use nalgebra::{Quaternion, UnitQuaternion};
+
+use crate::model::{Mat3, Rotors, Vec3, N};
+
+/// The full plant state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlantState {
+    /// Position of the CoM in W, m.
+    pub p_w: Vec3,
+    /// Velocity in W, m/s.
+    pub v_w: Vec3,
+    /// Attitude R_B^W as a unit quaternion.
+    pub q_wb: UnitQuaternion<f64>,
+    /// Angular velocity of B in B, rad/s.
+    pub omega_b: Vec3,
+    /// Squared rotor speeds Omega_i = w_i^2, (rad/s)^2.
+    pub omega_sq: Rotors,
+    /// Tilt angles alpha_i about the arm axes, rad.
+    pub alpha: Rotors,
+    /// Feet resting on a surface.
+    pub landed: bool,
+}
+
+/// Time derivative of [`PlantState`] (the flags excluded).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Derivative {
+    pub p_dot: Vec3,
+    pub v_dot: Vec3,
+    pub q_dot: Quaternion<f64>,
+    pub omega_dot: Vec3,
+    pub omega_sq_dot: Rotors,
+    pub alpha_dot: Rotors,
+}
+
+/// (2.3) m p_ddot = -m g e3 + R f_b; J omega_dot = -omega x J omega + tau_b; q_dot = q (0, omega)/2.
+pub fn rigid_body_derivative(
+    s: &PlantState,
+    r_wb: &Mat3,
+    force_b: &Vec3,
+    torque_b: &Vec3,
+    mass: f64,
+    gravity: f64,
+    inertia: &Mat3,
+    inertia_inv: &Mat3,
+) -> (Vec3, Quaternion<f64>, Vec3) {
+    let v_dot = r_wb * force_b / mass - Vec3::new(0.0, 0.0, gravity);
+    let w = s.omega_b;
+    let q_dot = s.q_wb.quaternion() * Quaternion::new(0.0, w.x, w.y, w.z) * 0.5;
+    let omega_dot = inertia_inv * (torque_b - w.cross(&(inertia * w)));
+    (v_dot, q_dot, omega_dot)
+}
+
+/// s + k * d (one RK4 stage), without renormalising the quaternion.
+pub fn advance(s: &PlantState, d: &Derivative, k: f64) -> PlantState {
+    let q = s.q_wb.quaternion() + d.q_dot * k;
+    let mut out = *s;
+    out.p_w += d.p_dot * k;
+    out.v_w += d.v_dot * k;
+    out.q_wb = UnitQuaternion::new_unchecked(q);
+    out.omega_b += d.omega_dot * k;
+    for i in 0..N {
+        out.omega_sq[i] += d.omega_sq_dot[i] * k;
+        out.alpha[i] += d.alpha_dot[i] * k;
+    }
+    out
+}
+
+/// The RK4 combination (k1 + 2 k2 + 2 k3 + k4) / 6.
+pub fn rk4_combine(k: [&Derivative; 4]) -> Derivative {
+    let c = |f: &dyn Fn(&Derivative) -> Vec3| (f(k[0]) + f(k[1]) * 2.0 + f(k[2]) * 2.0 + f(k[3])) / 6.0;
+    let q_dot = (k[0].q_dot + k[1].q_dot * 2.0 + k[2].q_dot * 2.0 + k[3].q_dot) / 6.0;
+    let mut omega_sq_dot = [0.0; N];
+    let mut alpha_dot = [0.0; N];
+    for i in 0..N {
+        omega_sq_dot[i] = (k[0].omega_sq_dot[i] + 2.0 * k[1].omega_sq_dot[i] + 2.0 * k[2].omega_sq_dot[i] + k[3].omega_sq_dot[i]) / 6.0;
+        alpha_dot[i] = (k[0].alpha_dot[i] + 2.0 * k[1].alpha_dot[i] + 2.0 * k[2].alpha_dot[i] + k[3].alpha_dot[i]) / 6.0;
+    }
+    Derivative {
+        p_dot: c(&|d| d.p_dot),
+        v_dot: c(&|d| d.v_dot),
+        q_dot,
+        omega_dot: c(&|d| d.omega_dot),
+        omega_sq_dot,
+        alpha_dot,
+    }
+}

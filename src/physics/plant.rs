@@ -1,0 +1,306 @@
+//! The plant: state, actuator limits, proximity per rotor, RK4 step and contact.
+
+use super::contact;
+use super::dynamics::{advance, rigid_body_derivative, rk4_combine, Derivative, PlantState};
+use crate::config::{LimitsConfig, VehicleConfig};
+use crate::model::proximity::ProximityLaw;
+use crate::model::{Geometry, Mat3, Rotors, Vec3, N};
+use crate::msg::{ActuatorCommand, StateEstimate};
+use crate::world::{SurfaceBelow, World};
+
+/// Actuator limits in the units of the plant state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlantLimits {
+    /// Maximum Omega = w_max^2, (rad/s)^2.
+    pub omega_sq_max: f64,
+    /// Maximum |dOmega/dt|, (rad/s)^2/s.
+    pub omega_sq_rate_max: f64,
+    pub tilt_min: f64,
+    pub tilt_max: f64,
+    pub tilt_rate_max: f64,
+}
+
+impl PlantLimits {
+    pub fn from_config(l: &LimitsConfig) -> PlantLimits {
+        PlantLimits {
+            omega_sq_max: l.rotor_speed_max_rad_s.powi(2),
+            omega_sq_rate_max: l.rotor_accel_max_rad2_s3,
+            tilt_min: l.tilt_min_rad,
+            tilt_max: l.tilt_max_rad,
+            tilt_rate_max: l.tilt_rate_max_rad_s,
+        }
+    }
+
+    /// Limits a commanded rate so that it respects the rate bound and does not push a state
+    /// that already sits at a bound further out.
+    fn limit_rate(rate: f64, max_rate: f64, value: f64, lo: f64, hi: f64) -> f64 {
+        let r = if rate.is_finite() { rate.clamp(-max_rate, max_rate) } else { 0.0 };
+        if (value <= lo && r < 0.0) || (value >= hi && r > 0.0) { 0.0 } else { r }
+    }
+}
+
+/// What each rotor sees of the environment in the current step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RotorEnvironment {
+    /// The surface below each rotor (top height and coverage).
+    pub below: [SurfaceBelow; N],
+    /// Proximity ratio lambda_i at the end of the last step (1 when the effect is off).
+    pub lambda: Rotors,
+    /// Hub height above that surface, m.
+    pub height: Rotors,
+}
+
+/// The simulated vehicle's physics.
+#[derive(Clone, Debug)]
+pub struct Plant {
+    pub geom: Geometry,
+    pub law: ProximityLaw,
+    pub world: World,
+    pub limits: PlantLimits,
+    /// Whether the proximity effect acts (off in the `reference` setup).
+    pub proximity: bool,
+    pub gear_height: f64,
+    inertia_inv: Mat3,
+    pub state: PlantState,
+    /// Derivative at the end of the last step (accelerometer, angular acceleration).
+    pub last_derivative: Derivative,
+    pub env: RotorEnvironment,
+}
+
+impl Plant {
+    pub fn new(v: &VehicleConfig, world: World, proximity: bool, initial: PlantState) -> Plant {
+        let geom = Geometry::from_config(v);
+        let inertia_inv = geom.inertia.try_inverse().unwrap_or_else(Mat3::zeros);
+        let law = ProximityLaw::new(&v.proximity, geom.radius_m);
+        let zero = Derivative {
+            p_dot: Vec3::zeros(),
+            v_dot: Vec3::zeros(),
+            q_dot: nalgebra::Quaternion::new(0.0, 0.0, 0.0, 0.0),
+            omega_dot: Vec3::zeros(),
+            omega_sq_dot: [0.0; N],
+            alpha_dot: [0.0; N],
+        };
+        let mut plant = Plant {
+            geom,
+            law,
+            world,
+            limits: PlantLimits::from_config(&v.limits),
+            proximity,
+            gear_height: v.landing_gear_height_m,
+            inertia_inv,
+            state: initial,
+            last_derivative: zero,
+            env: RotorEnvironment {
+                below: [SurfaceBelow { top_z: 0.0, coverage: 0.0, surface: None }; N],
+                lambda: [1.0; N],
+                height: [f64::INFINITY; N],
+            },
+        };
+        plant.refresh_environment();
+        let d = plant.derivative(&plant.state, &[0.0; N], &[0.0; N]);
+        plant.last_derivative = d;
+        plant
+    }
+
+    /// Centre of rotor i in W, m.
+    pub fn rotor_hub_w(&self, s: &PlantState, r_wb: &Mat3, i: usize) -> Vec3 {
+        s.p_w + r_wb * self.geom.rotor_pos_b[i]
+    }
+
+    /// Finds the surface below each rotor. Coverage changes slowly (mm per step), so it is
+    /// evaluated once per step; heights and tilts are re-evaluated in every RK4 stage.
+    fn refresh_environment(&mut self) {
+        let r_wb = *self.state.q_wb.to_rotation_matrix().matrix();
+        for i in 0..N {
+            let hub = self.rotor_hub_w(&self.state, &r_wb, i);
+            self.env.below[i] = self.world.surface_below(&hub, self.geom.radius_m, &self.law);
+        }
+    }
+
+    /// Per-rotor lambda_i and hub heights for state `s`.
+    fn lambdas(&self, s: &PlantState, r_wb: &Mat3) -> (Rotors, Rotors) {
+        let mut lambda = [1.0; N];
+        let mut height = [f64::INFINITY; N];
+        for i in 0..N {
+            let below = &self.env.below[i];
+            let h = self.rotor_hub_w(s, r_wb, i).z - below.top_z;
+            height[i] = h;
+            if self.proximity {
+                let a = r_wb * self.geom.rotor_axis_b(i, s.alpha[i]);
+                let sin_phi = (a.x * a.x + a.y * a.y).sqrt();
+                lambda[i] = self.law.lambda(a.z, sin_phi, h, below.coverage);
+            }
+        }
+        (lambda, height)
+    }
+
+    fn derivative(&self, s: &PlantState, omega_sq_rate: &Rotors, tilt_rate: &Rotors) -> Derivative {
+        let r_wb = *s.q_wb.to_rotation_matrix().matrix();
+        let (lambda, _) = self.lambdas(s, &r_wb);
+        let omega_sq = s.omega_sq.map(|w| w.max(0.0));
+        let (f_b, tau_b) = self.geom.body_wrench(&omega_sq, &s.alpha, &lambda);
+        let (v_dot, q_dot, omega_dot) = rigid_body_derivative(
+            s,
+            &r_wb,
+            &f_b,
+            &tau_b,
+            self.geom.mass_kg,
+            self.geom.gravity,
+            &self.geom.inertia,
+            &self.inertia_inv,
+        );
+        Derivative {
+            p_dot: s.v_w,
+            v_dot,
+            q_dot,
+            omega_dot,
+            omega_sq_dot: *omega_sq_rate,
+            alpha_dot: *tilt_rate,
+        }
+    }
+
+    /// Advances the plant by `dt` seconds with the actuator rates held constant (zero-order
+    /// hold), by classic RK4, then enforces the actuator ranges and ground contact.
+    pub fn step(&mut self, cmd: &ActuatorCommand, dt: f64) {
+        let s0 = self.state;
+        let l = self.limits;
+        let mut w_rate = [0.0; N];
+        let mut a_rate = [0.0; N];
+        for i in 0..N {
+            w_rate[i] = PlantLimits::limit_rate(cmd.omega_sq_rate[i], l.omega_sq_rate_max, s0.omega_sq[i], 0.0, l.omega_sq_max);
+            a_rate[i] = PlantLimits::limit_rate(cmd.tilt_rate[i], l.tilt_rate_max, s0.alpha[i], l.tilt_min, l.tilt_max);
+        }
+        self.refresh_environment();
+        let k1 = self.derivative(&s0, &w_rate, &a_rate);
+        let k2 = self.derivative(&advance(&s0, &k1, dt / 2.0), &w_rate, &a_rate);
+        let k3 = self.derivative(&advance(&s0, &k2, dt / 2.0), &w_rate, &a_rate);
+        let k4 = self.derivative(&advance(&s0, &k3, dt), &w_rate, &a_rate);
+        let mut s = advance(&s0, &rk4_combine([&k1, &k2, &k3, &k4]), dt);
+        s.q_wb = nalgebra::UnitQuaternion::new_normalize(*s.q_wb.quaternion());
+        for i in 0..N {
+            s.omega_sq[i] = s.omega_sq[i].clamp(0.0, l.omega_sq_max);
+            s.alpha[i] = s.alpha[i].clamp(l.tilt_min, l.tilt_max);
+        }
+        let free = self.derivative(&s, &w_rate, &a_rate);
+        let contact = contact::resolve(&mut s, &self.world, self.gear_height, free.v_dot.z);
+        self.state = s;
+        let mut d = if contact { self.derivative(&s, &w_rate, &a_rate) } else { free };
+        if s.landed {
+            d.v_dot = Vec3::zeros();
+            d.omega_dot = Vec3::zeros();
+        } else if contact && d.v_dot.z < 0.0 {
+            d.v_dot.z = 0.0;
+        }
+        let r_wb = *s.q_wb.to_rotation_matrix().matrix();
+        let (lambda, height) = self.lambdas(&s, &r_wb);
+        self.env.lambda = lambda;
+        self.env.height = height;
+        self.last_derivative = d;
+    }
+
+    /// Accelerometer reading: specific force R^T (p_ddot + g e3) in B, m/s^2.
+    pub fn specific_force_b(&self) -> Vec3 {
+        let r_wb = self.state.q_wb.to_rotation_matrix();
+        r_wb.inverse() * (self.last_derivative.v_dot + Vec3::new(0.0, 0.0, self.geom.gravity))
+    }
+
+    /// A perfect state estimate (v1): the truth, as an ideal estimator would deliver it.
+    pub fn estimate(&self) -> StateEstimate {
+        let s = &self.state;
+        StateEstimate {
+            p_w: s.p_w,
+            v_w: s.v_w,
+            a_w: self.last_derivative.v_dot,
+            r_wb: *s.q_wb.to_rotation_matrix().matrix(),
+            omega_b: s.omega_b,
+            omega_dot_b: self.last_derivative.omega_dot,
+            omega_sq: s.omega_sq,
+            alpha: s.alpha,
+            landed: s.landed,
+        }
+    }
+
+    /// Wrench (f_b, tau_b) the rotors produce in the current state.
+    pub fn rotor_wrench_b(&self) -> (Vec3, Vec3) {
+        self.geom.body_wrench(&self.state.omega_sq, &self.state.alpha, &self.env.lambda)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::default_config;
+    use nalgebra::UnitQuaternion;
+
+    fn hover_state(z: f64, omega_sq: f64) -> PlantState {
+        PlantState {
+            p_w: Vec3::new(0.0, 0.0, z),
+            v_w: Vec3::zeros(),
+            q_wb: UnitQuaternion::identity(),
+            omega_b: Vec3::zeros(),
+            omega_sq: [omega_sq; N],
+            alpha: [0.0; N],
+            landed: false,
+        }
+    }
+
+    #[test]
+    fn hover_at_omega_rest_with_zero_tilt_is_an_equilibrium() {
+        let c = default_config().unwrap();
+        let w = World::from_config(&c.world);
+        let mut p = Plant::new(&c.vehicle, w, false, hover_state(5.0, 3270.0));
+        for _ in 0..2000 {
+            p.step(&ActuatorCommand::default(), 1e-3);
+        }
+        assert!((p.state.p_w - Vec3::new(0.0, 0.0, 5.0)).norm() < 1e-9, "{:?}", p.state.p_w);
+        assert!(p.state.omega_b.norm() < 1e-12);
+    }
+
+    #[test]
+    fn free_fall_follows_g_and_stops_on_the_ground() {
+        let c = default_config().unwrap();
+        let w = World::from_config(&c.world);
+        let mut p = Plant::new(&c.vehicle, w, false, hover_state(5.0, 0.0));
+        for _ in 0..500 {
+            p.step(&ActuatorCommand::default(), 1e-3);
+        }
+        // z = 5 - g t^2 / 2 at t = 0.5 s (RK4 is exact for constant acceleration)
+        assert!((p.state.p_w.z - (5.0 - 0.5 * 9.81 * 0.25)).abs() < 1e-9);
+        for _ in 0..2000 {
+            p.step(&ActuatorCommand::default(), 1e-3);
+        }
+        assert!(p.state.landed);
+        assert!((p.state.p_w.z - c.vehicle.landing_gear_height_m).abs() < 1e-12);
+    }
+
+    #[test]
+    fn ground_effect_gives_ten_percent_more_thrust_at_one_radius() {
+        // Rotor plane at h = r over the ground, level: lambda = 1.1 on every rotor.
+        let c = default_config().unwrap();
+        let mut wc = c.world.clone();
+        wc.surfaces.clear();
+        let r = c.vehicle.rotor_radius_m();
+        let p = Plant::new(&c.vehicle, World::from_config(&wc), true, hover_state(r, 3270.0));
+        for l in p.env.lambda {
+            assert!((l - 1.1).abs() < 1e-12);
+        }
+        let (f, _) = p.rotor_wrench_b();
+        assert!((f.z - 1.1 * 2.0 * 9.81).abs() < 1e-9);
+    }
+
+    #[test]
+    fn rates_and_ranges_are_limited() {
+        let c = default_config().unwrap();
+        let w = World::from_config(&c.world);
+        let mut p = Plant::new(&c.vehicle, w, false, hover_state(5.0, 3270.0));
+        let cmd = ActuatorCommand { omega_sq_rate: [1e9; N], tilt_rate: [100.0; N] };
+        p.step(&cmd, 1e-3);
+        assert!((p.state.omega_sq[0] - (3270.0 + 60000.0 * 1e-3)).abs() < 1e-9);
+        assert!((p.state.alpha[0] - 6.0e-3).abs() < 1e-12);
+        for _ in 0..1000 {
+            p.step(&cmd, 1e-3);
+        }
+        assert_eq!(p.state.alpha[0], c.vehicle.limits.tilt_max_rad);
+        assert_eq!(p.state.omega_sq[0], 8100.0);
+    }
+}

@@ -1,0 +1,11 @@
+//! Composition and time: the only place that owns both the plant and the controller.
+//! [`SimVehicle`] steps them in a fixed order at integer-nanosecond ticks, with no I/O;
+//! [`scenario`] flies the thesis flights and measures them.
+
+pub mod report;
+pub mod scenario;
+mod telemetry;
+mod vehicle;
+
+pub use telemetry::Telemetry;
+pub use vehicle::{Phase, SimError, SimVehicle};

@@ -1,0 +1,300 @@
+//! One simulated vehicle: plant + controller + trajectory + energy meter, stepped in lockstep.
+
+use nalgebra::UnitQuaternion;
+
+use super::Telemetry;
+use crate::config::Config;
+use crate::control::{Controller, Pose, Trajectory};
+use crate::model::energy::{total_power, EnergyMeter};
+use crate::model::{Vec3, N};
+use crate::msg::{ActuatorCommand, Reference};
+use crate::physics::{Plant, PlantState};
+use crate::time::SimTime;
+use crate::world::World;
+
+/// Time constant of the open-loop spool-up before the controller takes over, s.
+const SPOOL_TIME_S: f64 = 0.15;
+/// Rotor idle speed when armed on the ground, as a fraction of the hover speed.
+const IDLE_FRACTION: f64 = 0.3;
+/// Time on the ground with a reference that does not climb before the controller lets go, s.
+const SETTLE_ON_GROUND_S: f64 = 1.0;
+
+/// What the vehicle is doing with its rotors.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Phase {
+    /// Rotors stopped or spinning down.
+    Disarmed,
+    /// Armed on the ground at idle, waiting for a reference that climbs.
+    Idle,
+    /// Spinning up open-loop towards hover speed before the controller engages.
+    SpoolUp,
+    /// The thesis controller flies the vehicle.
+    Flying,
+    /// Stopped because the state became non-finite (a numerical fault).
+    Fault,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    #[error("this simulator flies hexarotors: vehicle.rotor_count must be {N}, got {0} (the identify tool accepts any n)")]
+    RotorCount(usize),
+}
+
+/// A vehicle in its world, advanced one physics tick at a time.
+#[derive(Clone, Debug)]
+pub struct SimVehicle {
+    config: Config,
+    plant: Plant,
+    controller: Controller,
+    trajectory: Trajectory,
+    time: SimTime,
+    tick: u64,
+    dt_ns: u64,
+    control_every: u64,
+    cmd: ActuatorCommand,
+    energy: EnergyMeter,
+    phase: Phase,
+    ground_since: Option<SimTime>,
+    reference: Reference,
+}
+
+impl SimVehicle {
+    fn build(config: &Config, initial: PlantState, phase: Phase) -> Result<SimVehicle, SimError> {
+        if config.vehicle.rotor_count != N {
+            return Err(SimError::RotorCount(config.vehicle.rotor_count));
+        }
+        let world = World::from_config(&config.world);
+        let setup = config.controller.setup;
+        let plant = Plant::new(&config.vehicle, world.clone(), setup.plant_has_proximity(), initial);
+        let controller = Controller::new(&config.vehicle, &config.controller, world);
+        let pose = Pose { p: initial.p_w, r: *initial.q_wb.to_rotation_matrix().matrix() };
+        let dt_ns = config.sim.dt_ns();
+        Ok(SimVehicle {
+            control_every: (config.sim.physics_rate_hz / config.sim.control_rate_hz.max(1)).max(1),
+            config: config.clone(),
+            plant,
+            controller,
+            trajectory: Trajectory::hold(pose),
+            time: SimTime::ZERO,
+            tick: 0,
+            dt_ns,
+            cmd: ActuatorCommand::default(),
+            energy: EnergyMeter::new(N),
+            phase,
+            ground_since: None,
+            reference: Reference::hold(pose.p, pose.r),
+        })
+    }
+
+    /// A vehicle hovering at `pose` with Omega = Omega_rest and alpha = 0, controller engaged
+    /// (the initial condition of the thesis flights).
+    pub fn hovering(config: &Config, pose: Pose) -> Result<SimVehicle, SimError> {
+        let rest = crate::model::Geometry::from_config(&config.vehicle).omega_rest();
+        let initial = PlantState {
+            p_w: pose.p,
+            v_w: Vec3::zeros(),
+            q_wb: UnitQuaternion::from_matrix(&pose.r),
+            omega_b: Vec3::zeros(),
+            omega_sq: [rest; N],
+            alpha: [0.0; N],
+            landed: false,
+        };
+        Self::build(config, initial, Phase::Flying)
+    }
+
+    /// A disarmed vehicle standing on whatever is below (x, y), heading `yaw` rad.
+    pub fn on_ground(config: &Config, x: f64, y: f64, yaw: f64) -> Result<SimVehicle, SimError> {
+        let world = World::from_config(&config.world);
+        let z = world.support_height(x, y, f64::INFINITY) + config.vehicle.landing_gear_height_m;
+        let initial = PlantState {
+            p_w: Vec3::new(x, y, z),
+            v_w: Vec3::zeros(),
+            q_wb: UnitQuaternion::from_euler_angles(0.0, 0.0, yaw),
+            omega_b: Vec3::zeros(),
+            omega_sq: [0.0; N],
+            alpha: [0.0; N],
+            landed: true,
+        };
+        Self::build(config, initial, Phase::Disarmed)
+    }
+
+    pub fn config(&self) -> &Config {
+        &self.config
+    }
+    pub fn time(&self) -> SimTime {
+        self.time
+    }
+    pub fn dt_ns(&self) -> u64 {
+        self.dt_ns
+    }
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+    pub fn plant(&self) -> &Plant {
+        &self.plant
+    }
+    pub fn controller(&self) -> &Controller {
+        &self.controller
+    }
+    pub fn controller_mut(&mut self) -> &mut Controller {
+        &mut self.controller
+    }
+    pub fn trajectory(&self) -> &Trajectory {
+        &self.trajectory
+    }
+    pub fn world(&self) -> &World {
+        &self.plant.world
+    }
+
+    /// Replaces the trajectory. Times are sim time in seconds.
+    pub fn set_trajectory(&mut self, trajectory: Trajectory) {
+        self.trajectory = trajectory;
+    }
+
+    /// The rotor speeds (rad/s) and tilts (rad) the last command asks for one control period
+    /// ahead: the measured state advanced by the commanded rates.
+    pub fn commanded_actuators(&self) -> ([f64; N], [f64; N]) {
+        let dt = self.dt_ns as f64 * 1e-9 * self.control_every as f64;
+        let s = &self.plant.state;
+        (
+            std::array::from_fn(|i| (s.omega_sq[i] + self.cmd.omega_sq_rate[i] * dt).max(0.0).sqrt()),
+            std::array::from_fn(|i| s.alpha[i] + self.cmd.tilt_rate[i] * dt),
+        )
+    }
+
+    /// The current pose of the vehicle (truth).
+    pub fn pose(&self) -> Pose {
+        let s = &self.plant.state;
+        Pose { p: s.p_w, r: *s.q_wb.to_rotation_matrix().matrix() }
+    }
+
+    /// Arms: the rotors spin at idle; the controller engages when the reference climbs.
+    pub fn arm(&mut self) {
+        if self.phase == Phase::Disarmed {
+            self.phase = if self.plant.state.landed { Phase::Idle } else { Phase::Flying };
+        }
+    }
+
+    /// Disarms: the controller stops and the rotors spin down.
+    pub fn disarm(&mut self) {
+        if self.phase != Phase::Fault {
+            self.phase = Phase::Disarmed;
+        }
+    }
+
+    pub fn is_armed(&self) -> bool {
+        matches!(self.phase, Phase::Idle | Phase::SpoolUp | Phase::Flying)
+    }
+
+    /// Rates that drive every rotor towards `omega_sq` and every tilt to zero in `tau` seconds.
+    fn open_loop_towards(&self, omega_sq: f64, tau: f64) -> ActuatorCommand {
+        let s = &self.plant.state;
+        ActuatorCommand {
+            omega_sq_rate: s.omega_sq.map(|w| (omega_sq - w) / tau),
+            tilt_rate: s.alpha.map(|a| -a / tau),
+        }
+    }
+
+    fn reference_climbs(&self) -> bool {
+        self.reference.p.z > self.plant.state.p_w.z + 0.02
+    }
+
+    /// Chooses the actuator command for this control tick.
+    fn control(&mut self) {
+        let t = self.time.as_secs_f64();
+        self.reference = self.trajectory.sample(t);
+        let rest = self.controller.geometry().omega_rest();
+        match self.phase {
+            Phase::Disarmed | Phase::Fault => self.cmd = self.open_loop_towards(0.0, 0.05),
+            Phase::Idle => {
+                self.cmd = self.open_loop_towards(rest * IDLE_FRACTION * IDLE_FRACTION, 0.2);
+                if self.reference_climbs() {
+                    self.phase = Phase::SpoolUp;
+                }
+            }
+            Phase::SpoolUp => {
+                self.cmd = self.open_loop_towards(rest, SPOOL_TIME_S);
+                if self.plant.state.omega_sq.iter().all(|w| *w >= 0.9 * rest) {
+                    self.phase = Phase::Flying;
+                }
+            }
+            Phase::Flying => {
+                let est = self.plant.estimate();
+                self.cmd = self.controller.step(&est, &self.reference);
+                if est.landed && !self.reference_climbs() {
+                    let since = *self.ground_since.get_or_insert(self.time);
+                    if self.time.saturating_sub(since).as_secs_f64() >= SETTLE_ON_GROUND_S {
+                        self.phase = Phase::Idle;
+                        self.ground_since = None;
+                    }
+                } else {
+                    self.ground_since = None;
+                }
+            }
+        }
+    }
+
+    /// Advances one physics tick; the controller runs every `physics_rate / control_rate` ticks.
+    pub fn step(&mut self) {
+        if self.tick % self.control_every == 0 {
+            self.control();
+        }
+        let before = self.plant.state.omega_sq;
+        let dt = self.dt_ns as f64 * 1e-9;
+        self.plant.step(&self.cmd, dt);
+        self.energy.add_step(self.plant.geom.c_tau, &before, &self.plant.state.omega_sq, dt);
+        self.tick += 1;
+        self.time = self.time + self.dt_ns;
+        if !self.state_is_finite() {
+            self.phase = Phase::Fault;
+        }
+    }
+
+    fn state_is_finite(&self) -> bool {
+        let s = &self.plant.state;
+        s.p_w.iter().chain(s.v_w.iter()).chain(s.omega_b.iter()).all(|x| x.is_finite())
+            && s.q_wb.coords.iter().all(|x| x.is_finite())
+            && s.omega_sq.iter().chain(s.alpha.iter()).all(|x| x.is_finite())
+    }
+
+    /// Steps until sim time reaches `t`.
+    pub fn run_until(&mut self, t: SimTime) {
+        while self.time < t {
+            self.step();
+        }
+    }
+
+    pub fn telemetry(&self) -> Telemetry {
+        let s = &self.plant.state;
+        let d = &self.plant.last_derivative;
+        let env = &self.plant.env;
+        let mut rotor_surface = [None; N];
+        for i in 0..N {
+            if env.lambda[i] > 1.0 {
+                rotor_surface[i] = env.below[i].surface;
+            }
+        }
+        Telemetry {
+            time: self.time,
+            phase: self.phase,
+            p_w: s.p_w,
+            v_w: s.v_w,
+            a_w: d.v_dot,
+            specific_force_b: self.plant.specific_force_b(),
+            q_wb: s.q_wb,
+            omega_b: s.omega_b,
+            rotor_speed_rad_s: s.omega_sq.map(|w| w.max(0.0).sqrt()),
+            alpha: s.alpha,
+            lambda: env.lambda,
+            rotor_height_m: env.height,
+            rotor_surface,
+            distance_below_m: self.plant.world.distance_below(&s.p_w),
+            power_w: total_power(self.plant.geom.c_tau, &s.omega_sq),
+            energy_j: self.energy.total_j,
+            energy_per_rotor_j: std::array::from_fn(|i| self.energy.per_rotor_j[i]),
+            reference: self.reference,
+            controller: self.controller.last,
+            landed: s.landed,
+        }
+    }
+}

@@ -102,6 +102,16 @@ impl fmt::Display for Setup {
     }
 }
 
+/// Where the controller's p_ddot and omega_dot in eq. 4.11 and 4.13 come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum AccelerationFeedback {
+    /// From the controller's model (eq. 4.3) and the measured Omega, alpha: the thesis controller.
+    Model,
+    /// From the accelerometer and the angular-acceleration estimate (incremental, INDI-like).
+    Measured,
+}
+
 /// Actuator limits of the plant (chosen for a 2 kg, 12-inch vehicle; the thesis gives none).
 #[derive(Clone, Debug, PartialEq)]
 pub struct LimitsConfig {
@@ -169,6 +179,7 @@ impl VehicleConfig {
 #[derive(Clone, Debug, PartialEq)]
 pub struct ControllerConfig {
     pub setup: Setup,
+    pub acceleration_feedback: AccelerationFeedback,
     /// K_p1..K_p3 diagonals (eq. 4.11): acceleration, velocity, position error gains.
     pub k_p1: [f64; 3],
     pub k_p2: [f64; 3],
@@ -397,6 +408,17 @@ fn read_controller(doc: &Table, origins: &Origins, issues: &mut Vec<ConfigIssue>
             Setup::ExtendedControl
         }
     };
+    let feedback_name = s.string("acceleration_feedback");
+    let acceleration_feedback = match feedback_name.as_str() {
+        "model" => AccelerationFeedback::Model,
+        "measured" => AccelerationFeedback::Measured,
+        other => {
+            if s.has("acceleration_feedback") {
+                s.problem("acceleration_feedback", format!("unknown value \"{other}\"; expected model or measured"));
+            }
+            AccelerationFeedback::Model
+        }
+    };
     let gains = |s: &mut Section, key: &str| {
         let g = s.vec3(key);
         if g.iter().any(|x| *x <= 0.0) {
@@ -423,6 +445,7 @@ fn read_controller(doc: &Table, origins: &Origins, issues: &mut Vec<ConfigIssue>
     }
     let c = ControllerConfig {
         setup,
+        acceleration_feedback,
         k_p1,
         k_p2,
         k_p3,
@@ -499,7 +522,7 @@ mod tests {
 
     #[test]
     fn every_problem_is_reported_at_once_with_file_and_key() {
-        let bad = "[vehicle]\nmass_kg = -2.0\nwingspan = 3\n[vehicle.limits]\ntilt_min_rad = 1.0\n\
+        let bad = "[vehicle]\nmass_kg = -2.0\nwingspan = 3\n[vehicle.limits]\ntilt_min_rad = 1.2\n\
                    [controller]\nsetup = \"fast\"\n[sim]\ncontrol_rate_hz = 300\n";
         let err = from_sources(&[("my.toml", bad)]).unwrap_err();
         let ConfigError::Invalid(issues) = err else { panic!("expected Invalid, got {err}") };

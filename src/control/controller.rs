@@ -2,9 +2,9 @@
 //! the energy cost (eq. 4.14-4.19) and, in the `extended-control` setup, the proximity effect in
 //! the allocation (eq. 5.1-5.2) and the distance-dependent resting speed (eq. 5.7-5.10).
 
-use crate::config::{ControllerConfig, VehicleConfig};
+use crate::config::{AccelerationFeedback, ControllerConfig, VehicleConfig};
 use crate::model::allocation::{
-    jerk_drift, jerk_matrix, null_space_project, pseudo_inverse, RotorInputs, Vec12, Vec6,
+    jerk_drift, jerk_matrix, solve_allocation, RotorInputs, Vec12, Vec6,
 };
 use crate::model::cost::{total_cost, CostParams};
 use crate::model::proximity::{omega_rest_near_surface, ProximityLaw};
@@ -41,6 +41,8 @@ pub struct Controller {
     aware: bool,
     inertia_inv: Mat3,
     omega_min_sq: f64,
+    /// Unit of Omega_dot in the allocation, (rad/s)^2 (see [`solve_allocation`]).
+    omega_scale: f64,
     pub last: ControllerDiagnostics,
 }
 
@@ -63,6 +65,7 @@ impl Controller {
             gains: gains.clone(),
             inertia_inv,
             omega_min_sq: gains.omega_min_rad_s.powi(2),
+            omega_scale: omega_rest,
             last: ControllerDiagnostics {
                 omega_rest: [omega_rest; N],
                 lambda_model: [1.0; N],
@@ -110,13 +113,24 @@ impl Controller {
 
     /// One control step: the actuator rates of eq. 4.9 for the estimate and the reference.
     pub fn step(&mut self, est: &StateEstimate, reference: &Reference) -> ActuatorCommand {
+        let (lambda, dlambda, omega_rest) = self.rotor_model(est);
+        let omega_sq = est.omega_sq.map(|w| w.max(0.0));
+        let (f_b, tau_b) = self.geom.body_wrench(&omega_sq, &est.alpha, &lambda);
+        let (acc_w, omega_dot_b) = match self.gains.acceleration_feedback {
+            // (4.3) the simplified model: p_ddot = -g e3 + R F(alpha) Omega / m, omega_dot = J^-1 tau
+            AccelerationFeedback::Model => (
+                est.r_wb * f_b / self.geom.mass_kg - Vec3::new(0.0, 0.0, self.geom.gravity),
+                self.inertia_inv * tau_b,
+            ),
+            AccelerationFeedback::Measured => (est.a_w, est.omega_dot_b),
+        };
         let g = &self.gains;
         let diag3 = |k: [f64; 3], v: Vec3| Vec3::new(k[0] * v.x, k[1] * v.y, k[2] * v.z);
 
         // (4.11) p_dddot_r = p_dddot_d + K_p1 (p_ddot_d - p_ddot) + K_p2 (p_dot_d - p_dot) + K_p3 (p_d - p)
         let e_p = reference.p - est.p_w;
         let jerk_lin = reference.j
-            + diag3(g.k_p1, reference.a - est.a_w)
+            + diag3(g.k_p1, reference.a - acc_w)
             + diag3(g.k_p2, reference.v - est.v_w)
             + diag3(g.k_p3, e_p);
 
@@ -124,17 +138,14 @@ impl Controller {
         let e_r = attitude_error(&est.r_wb, &reference.r);
         let r_bd = est.r_wb.transpose() * reference.r;
         let jerk_ang = r_bd * reference.omega_ddot
-            + diag3(g.k_w1, r_bd * reference.omega_dot - est.omega_dot_b)
+            + diag3(g.k_w1, r_bd * reference.omega_dot - omega_dot_b)
             + diag3(g.k_w2, r_bd * reference.omega - est.omega_b)
             + diag3(g.k_w3, e_r);
         let v = Vec6::new(jerk_lin.x, jerk_lin.y, jerk_lin.z, jerk_ang.x, jerk_ang.y, jerk_ang.z);
 
         // (4.8) A(alpha, Omega) and b
-        let (lambda, dlambda, omega_rest) = self.rotor_model(est);
-        let omega_sq = est.omega_sq.map(|w| w.max(0.0));
         let rotors = RotorInputs { alpha: est.alpha, omega_sq, lambda, dlambda_dalpha: dlambda };
         let a = jerk_matrix(&self.geom, &est.r_wb, &self.inertia_inv, &rotors);
-        let (f_b, _) = self.geom.body_wrench(&omega_sq, &est.alpha, &lambda);
         let b = jerk_drift(&self.geom, &est.r_wb, &est.omega_b, &f_b);
 
         // (4.14)-(4.19) z = -k_H [grad H; 0]
@@ -149,9 +160,9 @@ impl Controller {
             z[i] = -g.k_h_step * costs[i].dh(omega_sq[i]);
         }
 
-        // (4.9) [Omega_dot; omega_alpha] = A^+ (v - b) + (I - A^+ A) z
-        let (u, ok) = match pseudo_inverse(&a, g.damping) {
-            Ok(a_pinv) => (a_pinv * (v - b) + null_space_project(&a, &a_pinv, &z), true),
+        // (4.9) [Omega_dot; omega_alpha] = A^+ (v - b) + (I - A^+ A) z, in normalised actuator units
+        let (u, ok) = match solve_allocation(&a, &(v - b), &z, self.omega_scale, g.damping) {
+            Ok(u) => (u, true),
             // Rank lost even with damping: only the cost acts, which drives Omega away from 0.
             Err(_) => (z, false),
         };

@@ -107,6 +107,38 @@ pub fn null_space_project(a: &JerkMatrix, a_pinv: &JerkPinv, z: &Vec12) -> Vec12
     z - a_pinv * (a * z)
 }
 
+/// (4.9) u = A^+ (rhs) + (I - A^+ A) z, solved in normalised actuator units.
+///
+/// The thesis writes the plain Moore-Penrose inverse. Its columns mix units: an Omega_dot of one
+/// (rad/s)^2/s moves the output ~3000 times less than a tilt rate of one rad/s, so the minimum-norm
+/// solution makes vertical jerk by tilting, with a gain that grows as 1 / sum(sin^2 alpha) and
+/// destabilises the internal tilt mode at any finite control rate. We therefore solve for
+/// (Omega_dot / omega_scale, omega_alpha) with omega_scale = Omega_rest, i.e. the weighted
+/// pseudo-inverse A^+_W = W^-1 A^T (A W^-1 A^T)^-1, W = diag(omega_scale^-2 I, I).
+/// A u = rhs still holds exactly and the null-space term still leaves the output unchanged.
+pub fn solve_allocation(a: &JerkMatrix, rhs: &Vec6, z: &Vec12, omega_scale: f64, damping: f64) -> Result<Vec12, AllocError> {
+    let (a_s, z_s) = normalise(a, z, omega_scale);
+    let a_pinv = pseudo_inverse(&a_s, damping)?;
+    let mut u = a_pinv * rhs + null_space_project(&a_s, &a_pinv, &z_s);
+    for i in 0..N {
+        u[i] *= omega_scale;
+    }
+    Ok(u)
+}
+
+/// A S and S^-1 z with S = diag(omega_scale I_n, I_n).
+pub fn normalise(a: &JerkMatrix, z: &Vec12, omega_scale: f64) -> (JerkMatrix, Vec12) {
+    let mut a_s = *a;
+    let mut z_s = *z;
+    for i in 0..N {
+        for r in 0..6 {
+            a_s[(r, i)] *= omega_scale;
+        }
+        z_s[i] /= omega_scale;
+    }
+    (a_s, z_s)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

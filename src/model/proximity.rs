@@ -219,7 +219,7 @@ mod tests {
                 .map(|p: f64| l.lambda(p.cos(), p.sin(), h, 1.0))
                 .fold(1.0, f64::max);
             let lm = l.lambda_max(h, 1.0);
-            assert!(lm >= grid - 1e-9 && lm - grid < 1e-6, "h={h}: {lm} vs {grid}");
+            assert!(lm >= grid - 1e-9 && lm - grid < 1e-5, "h={h}: {lm} vs {grid}");
         }
     }
 

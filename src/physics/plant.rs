@@ -97,8 +97,9 @@ impl Plant {
             },
         };
         plant.refresh_environment();
-        let d = plant.derivative(&plant.state, &[0.0; N], &[0.0; N]);
-        plant.last_derivative = d;
+        let r_wb = *plant.state.q_wb.to_rotation_matrix().matrix();
+        (plant.env.lambda, plant.env.height) = plant.lambdas(&plant.state, &r_wb);
+        plant.last_derivative = plant.derivative(&plant.state, &[0.0; N], &[0.0; N]);
         plant
     }
 

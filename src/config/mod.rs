@@ -343,7 +343,7 @@ fn read_vehicle(doc: &Table, origins: &Origins, issues: &mut Vec<ConfigIssue>) -
             tilt_rate_max_rad_s: l.positive("tilt_rate_max_rad_s"),
         };
         if !(limits.tilt_min_rad < limits.tilt_max_rad) {
-            l.problem("tilt_max_rad", "must be greater than tilt_min_rad");
+            l.problem("tilt_min_rad", "must be less than tilt_max_rad");
         }
         if limits.tilt_min_rad > 0.0 || limits.tilt_max_rad < 0.0 {
             l.problem("tilt_min_rad", "the tilt range must contain 0 (rotors upright)");
@@ -533,7 +533,7 @@ mod tests {
         };
         assert!(has("vehicle.mass_kg", "> 0"), "{issues:?}");
         assert!(has("vehicle.wingspan", "unknown key"), "{issues:?}");
-        assert!(has("vehicle.limits.tilt_max_rad", "greater than"), "{issues:?}");
+        assert!(has("vehicle.limits.tilt_min_rad", "less than"), "{issues:?}");
         assert!(has("controller.setup", "unknown setup"), "{issues:?}");
         assert!(has("sim.control_rate_hz", "divide"), "{issues:?}");
         assert_eq!(issues.len(), 6, "{issues:#?}"); // + tilt range must contain 0

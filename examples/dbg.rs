@@ -14,8 +14,19 @@ fn main() {
         v.run_until(SimTime::from_millis(k * 100));
         let t = v.telemetry();
         if k % 5 == 0 {
-        println!("t={:.1} p=({:.3},{:.3},{:.3}) ref=({:.3},{:.3}) euler={:?} W={:?} a={:?} phase={:?}", t.time.as_secs_f64(), t.p_w.x, t.p_w.y, t.p_w.z, t.reference.p.x, t.reference.p.z,
-          t.q_wb.euler_angles(), t.rotor_speed_rad_s.map(|w| (w*w) as i64), t.alpha.map(|a| (a.to_degrees()*100.0).round()/100.0), t.phase);
+            println!(
+                "t={:.1} p=({:.3},{:.3},{:.3}) ref=({:.3},{:.3}) euler={:?} W={:?} a={:?} phase={:?}",
+                t.time.as_secs_f64(),
+                t.p_w.x,
+                t.p_w.y,
+                t.p_w.z,
+                t.reference.p.x,
+                t.reference.p.z,
+                t.q_wb.euler_angles(),
+                t.rotor_speed_rad_s.map(|w| (w * w) as i64),
+                t.alpha.map(|a| (a.to_degrees() * 100.0).round() / 100.0),
+                t.phase
+            );
         }
     }
 }

@@ -17,18 +17,37 @@ fn run(c: &Config, label: &str) {
         let t = v.telemetry();
         maxe = maxe.max((t.reference.p - t.p_w).norm());
         let a = v.plant().state.alpha;
-        for i in 0..6 { let d = a[i]-prev[i]; if d*prev_d[i] < 0.0 && k > 100 { chat += 1.0; } prev_d[i] = d; }
+        for i in 0..6 {
+            let d = a[i] - prev[i];
+            if d * prev_d[i] < 0.0 && k > 100 {
+                chat += 1.0;
+            }
+            prev_d[i] = d;
+        }
         prev = a;
-        if !maxe.is_finite() { break; }
+        if !maxe.is_finite() {
+            break;
+        }
     }
-    println!("{label}: max err {maxe:.4} sign flips {chat} final {:?}", v.telemetry().p_w);
+    println!(
+        "{label}: max err {maxe:.4} sign flips {chat} final {:?}",
+        v.telemetry().p_w
+    );
 }
 fn main() {
     let mut c = default_config().unwrap();
     c.controller.setup = Setup::Reference;
     run(&c, "baseline");
-    let mut c2 = c.clone(); c2.controller.k_h_step = 0.0; run(&c2, "kH=0");
-    let mut c3 = c.clone(); c3.vehicle.limits.tilt_rate_max_rad_s = 100.0; run(&c3, "tilt rate 100");
-    let mut c4 = c.clone(); c4.vehicle.limits.rotor_accel_max_rad2_s3 = 1e7; run(&c4, "rotor acc 1e7");
-    let mut c5 = c4.clone(); c5.vehicle.limits.tilt_rate_max_rad_s = 100.0; run(&c5, "both");
+    let mut c2 = c.clone();
+    c2.controller.k_h_step = 0.0;
+    run(&c2, "kH=0");
+    let mut c3 = c.clone();
+    c3.vehicle.limits.tilt_rate_max_rad_s = 100.0;
+    run(&c3, "tilt rate 100");
+    let mut c4 = c.clone();
+    c4.vehicle.limits.rotor_accel_max_rad2_s3 = 1e7;
+    run(&c4, "rotor acc 1e7");
+    let mut c5 = c4.clone();
+    c5.vehicle.limits.tilt_rate_max_rad_s = 100.0;
+    run(&c5, "both");
 }

@@ -14,7 +14,12 @@ fn main() {
         if k >= 1000 && k % 20 == 0 || (k > 2100 && k < 2130) {
             let st = v.plant().state;
             let d = v.telemetry().controller;
-            println!("{k} W={:?} a={:?} cost={:.3}", st.omega_sq.map(|w| (w*100.0).round()/100.0), st.alpha.map(|a| (a.to_degrees()*1000.0).round()/1000.0), d.cost);
+            println!(
+                "{k} W={:?} a={:?} cost={:.3}",
+                st.omega_sq.map(|w| (w * 100.0).round() / 100.0),
+                st.alpha.map(|a| (a.to_degrees() * 1000.0).round() / 1000.0),
+                d.cost
+            );
         }
     }
 }

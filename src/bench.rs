@@ -60,12 +60,18 @@ fn run(vehicles: &mut [SimVehicle], config: &Config, seconds: f64) -> std::io::R
 }
 
 /// Runs the benchmark: `seconds` of sim time for one vehicle and for `fleet` vehicles.
-pub fn run_bench(config: &Config, seconds: f64, fleet: usize) -> Result<BenchReport, Box<dyn std::error::Error + Send + Sync>> {
+pub fn run_bench(
+    config: &Config,
+    seconds: f64,
+    fleet: usize,
+) -> Result<BenchReport, Box<dyn std::error::Error + Send + Sync>> {
     let mut one = vec![bench_vehicle(config, 0.0)?];
     run(&mut one, config, 0.5)?; // warm-up
     let mut one = vec![bench_vehicle(config, 0.0)?];
     let wall_1 = run(&mut one, config, seconds)?;
-    let mut many = (0..fleet).map(|k| bench_vehicle(config, k as f64)).collect::<Result<Vec<_>, _>>()?;
+    let mut many = (0..fleet)
+        .map(|k| bench_vehicle(config, k as f64))
+        .collect::<Result<Vec<_>, _>>()?;
     let fleet_seconds = (seconds / 10.0).max(0.5);
     let wall_n = run(&mut many, config, fleet_seconds)?;
     let steps = seconds * config.sim.physics_rate_hz as f64;

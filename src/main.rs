@@ -9,7 +9,11 @@ use tiltsim::sim::report::run_and_write;
 use tiltsim::sim::scenario::Mission;
 
 #[derive(Parser)]
-#[command(name = "tiltsim", version, about = "Variable-tilt hexarotor SITL with the proximity-aware thesis controller")]
+#[command(
+    name = "tiltsim",
+    version,
+    about = "Variable-tilt hexarotor SITL with the proximity-aware thesis controller"
+)]
 struct Cli {
     /// Configuration files overlaid on the embedded defaults, in order (any of the sections
     /// [vehicle], [controller], [world], [sim]).
@@ -89,7 +93,10 @@ fn select_missions(name: &str) -> Result<Vec<Mission>, Box<dyn std::error::Error
     if path.exists() {
         return Ok(vec![Mission::load(&path)?]);
     }
-    Err(format!("unknown flight \"{name}\": expected flight1, flight2, flight3, all or a mission file").into())
+    Err(format!(
+        "unknown flight \"{name}\": expected flight1, flight2, flight3, all or a mission file"
+    )
+    .into())
 }
 
 fn parse_setups(names: &[String]) -> Result<Vec<Setup>, String> {
@@ -98,14 +105,22 @@ fn parse_setups(names: &[String]) -> Result<Vec<Setup>, String> {
     }
     names
         .iter()
-        .map(|n| Setup::parse(n).ok_or_else(|| format!("unknown setup \"{n}\": expected reference, extended-model or extended-control")))
+        .map(|n| {
+            Setup::parse(n).ok_or_else(|| {
+                format!(
+                    "unknown setup \"{n}\": expected reference, extended-model or extended-control"
+                )
+            })
+        })
         .collect()
 }
 
 fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
     let config = load_config(&cli.config)?;
     let mut progress = |line: &str| eprintln!("{line}");
-    match cli.command.unwrap_or(Command::Run { out: PathBuf::from("out/run") }) {
+    match cli.command.unwrap_or(Command::Run {
+        out: PathBuf::from("out/run"),
+    }) {
         Command::Run { out } => {
             let missions = select_missions("flight1")?;
             let runs = run_and_write(&config, &missions, &Setup::ALL, &out, &mut progress)?;
@@ -117,9 +132,16 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
             let setups = parse_setups(&setups)?;
             let runs = run_and_write(&config, &missions, &setups, &out, &mut progress)?;
             println!("{}", tiltsim::sim::report::summary_markdown(&runs));
-            eprintln!("logs, figures, summary.md and summary.json in {}", out.display());
+            eprintln!(
+                "logs, figures, summary.md and summary.json in {}",
+                out.display()
+            );
         }
-        Command::Bench { json, seconds, fleet } => {
+        Command::Bench {
+            json,
+            seconds,
+            fleet,
+        } => {
             let r = tiltsim::bench::run_bench(&config, seconds, fleet)?;
             if json {
                 println!("{}", serde_json::to_string(&r)?);
@@ -127,7 +149,13 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
                 println!(
                     "one physics+control step: {:.0} ns ({} Hz physics, {} Hz control, log at {} Hz)\n\
                      real-time factor, 1 vehicle: {:.0}x\nreal-time factor, {} vehicles: {:.1}x",
-                    r.ns_per_step, r.physics_rate_hz, r.control_rate_hz, r.log_rate_hz, r.realtime_factor_1, r.fleet_size, r.realtime_factor_100
+                    r.ns_per_step,
+                    r.physics_rate_hz,
+                    r.control_rate_hz,
+                    r.log_rate_hz,
+                    r.realtime_factor_1,
+                    r.fleet_size,
+                    r.realtime_factor_100
                 );
             }
         }

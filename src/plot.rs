@@ -32,7 +32,11 @@ fn register_fonts() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // The font is a compile-time constant; failing to parse it would be a build defect.
-        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            dejavu::sans::regular(),
+        );
     });
 }
 
@@ -57,7 +61,9 @@ fn surface_spans(samples: &[Sample]) -> Vec<(f64, f64)> {
 }
 
 fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+        (a.min(v), b.max(v))
+    });
     if !lo.is_finite() || !hi.is_finite() {
         return (-1.0, 1.0);
     }
@@ -77,7 +83,12 @@ fn draw_panel<DB: DrawingBackend>(
     t_end: f64,
     spans: &[(f64, f64)],
 ) -> Result<(), String> {
-    let (y0, y1) = range(panel.series.iter().flat_map(|(_, pts)| pts.iter().map(|p| p.1)));
+    let (y0, y1) = range(
+        panel
+            .series
+            .iter()
+            .flat_map(|(_, pts)| pts.iter().map(|p| p.1)),
+    );
     let mut chart = ChartBuilder::on(area)
         .caption(panel.title, ("sans-serif", 18))
         .margin(8)
@@ -93,7 +104,11 @@ fn draw_panel<DB: DrawingBackend>(
         .draw()
         .map_err(|e| format!("{e:?}"))?;
     chart
-        .draw_series(spans.iter().map(|(a, b)| Rectangle::new([(*a, y0), (*b, y1)], SURFACE_SHADE.mix(0.18).filled())))
+        .draw_series(
+            spans.iter().map(|(a, b)| {
+                Rectangle::new([(*a, y0), (*b, y1)], SURFACE_SHADE.mix(0.18).filled())
+            }),
+        )
         .map_err(|e| format!("{e:?}"))?;
     for (k, (name, pts)) in panel.series.iter().enumerate() {
         let color = PALETTE[k % PALETTE.len()];
@@ -101,7 +116,9 @@ fn draw_panel<DB: DrawingBackend>(
             .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))
             .map_err(|e| format!("{e:?}"))?
             .label(name.as_str())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+            });
     }
     chart
         .configure_series_labels()
@@ -117,10 +134,14 @@ fn draw_panel<DB: DrawingBackend>(
 /// Draws the four-panel figure of one run (thesis fig. 5.7-5.15).
 pub fn flight_figure(path: &Path, title: &str, samples: &[Sample]) -> Result<(), PlotError> {
     register_fonts();
-    let err = |message: String| PlotError { file: path.display().to_string(), message };
+    let err = |message: String| PlotError {
+        file: path.display().to_string(),
+        message,
+    };
     let t_end = samples.last().map_or(1.0, |s| s.t).max(1e-3);
     let spans = surface_spans(samples);
-    let series = |f: &dyn Fn(&Sample) -> f64| samples.iter().map(|s| (s.t, f(s))).collect::<Vec<_>>();
+    let series =
+        |f: &dyn Fn(&Sample) -> f64| samples.iter().map(|s| (s.t, f(s))).collect::<Vec<_>>();
     let panels = [
         Panel {
             title: "position",
@@ -143,12 +164,21 @@ pub fn flight_figure(path: &Path, title: &str, samples: &[Sample]) -> Result<(),
         Panel {
             title: "squared rotor speed Omega_i",
             y_label: "(rad/s)^2",
-            series: (0..6).map(|i| (format!("Omega_{}", i + 1), series(&|s| s.omega_sq[i]))).collect(),
+            series: (0..6)
+                .map(|i| (format!("Omega_{}", i + 1), series(&|s| s.omega_sq[i])))
+                .collect(),
         },
         Panel {
             title: "tilt angle alpha_i",
             y_label: "deg",
-            series: (0..6).map(|i| (format!("alpha_{}", i + 1), series(&|s| s.alpha[i].to_degrees()))).collect(),
+            series: (0..6)
+                .map(|i| {
+                    (
+                        format!("alpha_{}", i + 1),
+                        series(&|s| s.alpha[i].to_degrees()),
+                    )
+                })
+                .collect(),
         },
     ];
     let root = BitMapBackend::new(path, (1000, 1300)).into_drawing_area();
@@ -165,16 +195,26 @@ pub fn flight_figure(path: &Path, title: &str, samples: &[Sample]) -> Result<(),
 
 /// Energy over time of each setup, normalised to the reference run's final energy
 /// (thesis fig. 5.16-5.18).
-pub fn energy_figure(path: &Path, title: &str, runs: &[(Setup, &[Sample])]) -> Result<(), PlotError> {
+pub fn energy_figure(
+    path: &Path,
+    title: &str,
+    runs: &[(Setup, &[Sample])],
+) -> Result<(), PlotError> {
     register_fonts();
-    let err = |message: String| PlotError { file: path.display().to_string(), message };
+    let err = |message: String| PlotError {
+        file: path.display().to_string(),
+        message,
+    };
     let reference_end = runs
         .iter()
         .find(|(s, _)| *s == Setup::Reference)
         .and_then(|(_, smp)| smp.last().map(|s| s.energy_j))
         .filter(|e| *e > 0.0)
         .unwrap_or(1.0);
-    let t_end = runs.iter().filter_map(|(_, s)| s.last().map(|x| x.t)).fold(1e-3, f64::max);
+    let t_end = runs
+        .iter()
+        .filter_map(|(_, s)| s.last().map(|x| x.t))
+        .fold(1e-3, f64::max);
     let spans = runs
         .iter()
         .find(|(s, _)| *s == Setup::ExtendedControl)
@@ -185,12 +225,21 @@ pub fn energy_figure(path: &Path, title: &str, runs: &[(Setup, &[Sample])]) -> R
         y_label: "1",
         series: runs
             .iter()
-            .map(|(setup, smp)| (setup.name().to_string(), smp.iter().map(|s| (s.t, s.energy_j / reference_end)).collect()))
+            .map(|(setup, smp)| {
+                (
+                    setup.name().to_string(),
+                    smp.iter()
+                        .map(|s| (s.t, s.energy_j / reference_end))
+                        .collect(),
+                )
+            })
             .collect(),
     };
     let root = BitMapBackend::new(path, (1000, 450)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(format!("{e:?}")))?;
-    let root = root.titled(title, ("sans-serif", 22)).map_err(|e| err(format!("{e:?}")))?;
+    let root = root
+        .titled(title, ("sans-serif", 22))
+        .map_err(|e| err(format!("{e:?}")))?;
     draw_panel(&root, &panel, t_end, &spans).map_err(err)?;
     root.present().map_err(|e| err(format!("{e:?}")))?;
     Ok(())

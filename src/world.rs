@@ -2,8 +2,8 @@
 //! (proximity effect) and the feet (contact). Sides of boxes are not modelled.
 
 use crate::config::WorldConfig;
-use crate::model::proximity::{disk_rect_coverage, ProximityLaw};
 use crate::model::Vec3;
+use crate::model::proximity::{ProximityLaw, disk_rect_coverage};
 
 /// The top face of a box: a horizontal rectangle at height `top_z`.
 #[derive(Clone, Debug, PartialEq)]
@@ -46,8 +46,14 @@ impl World {
                 .iter()
                 .map(|s| Surface {
                     name: s.name.clone(),
-                    x: (s.center_m[0] - s.size_m[0] / 2.0, s.center_m[0] + s.size_m[0] / 2.0),
-                    y: (s.center_m[1] - s.size_m[1] / 2.0, s.center_m[1] + s.size_m[1] / 2.0),
+                    x: (
+                        s.center_m[0] - s.size_m[0] / 2.0,
+                        s.center_m[0] + s.size_m[0] / 2.0,
+                    ),
+                    y: (
+                        s.center_m[1] - s.size_m[1] / 2.0,
+                        s.center_m[1] + s.size_m[1] / 2.0,
+                    ),
                     top_z: s.center_m[2] + s.size_m[2] / 2.0,
                 })
                 .collect(),
@@ -57,7 +63,11 @@ impl World {
     /// The surface below a rotor centred at `hub_w` with radius `r` that gives the strongest
     /// proximity effect (the ground counts as fully covering).
     pub fn surface_below(&self, hub_w: &Vec3, r: f64, law: &ProximityLaw) -> SurfaceBelow {
-        let mut best = SurfaceBelow { top_z: self.ground_z, coverage: 1.0, surface: None };
+        let mut best = SurfaceBelow {
+            top_z: self.ground_z,
+            coverage: 1.0,
+            surface: None,
+        };
         let mut best_strength = law.strength(hub_w.z - self.ground_z, 1.0);
         for (i, s) in self.surfaces.iter().enumerate() {
             if s.top_z >= hub_w.z {
@@ -66,7 +76,11 @@ impl World {
             let mu = disk_rect_coverage(hub_w.x, hub_w.y, r, s.x.0, s.x.1, s.y.0, s.y.1);
             let strength = law.strength(hub_w.z - s.top_z, mu);
             if mu > 0.0 && strength > best_strength {
-                best = SurfaceBelow { top_z: s.top_z, coverage: mu, surface: Some(i) };
+                best = SurfaceBelow {
+                    top_z: s.top_z,
+                    coverage: mu,
+                    surface: Some(i),
+                };
                 best_strength = strength;
             }
         }

@@ -10,15 +10,21 @@ pub(crate) mod reader;
 use std::fmt;
 use std::path::Path;
 
-use reader::{overlay, Origins, Section};
+use reader::{Origins, Section, overlay};
 use toml::Table;
 
 pub use reader::Origins as KeyOrigins;
 
 /// The embedded default files, in load order.
 pub const DEFAULT_FILES: [(&str, &str); 4] = [
-    ("config/vehicle.toml", include_str!("../../config/vehicle.toml")),
-    ("config/controller.toml", include_str!("../../config/controller.toml")),
+    (
+        "config/vehicle.toml",
+        include_str!("../../config/vehicle.toml"),
+    ),
+    (
+        "config/controller.toml",
+        include_str!("../../config/controller.toml"),
+    ),
     ("config/world.toml", include_str!("../../config/world.toml")),
     ("config/sim.toml", include_str!("../../config/sim.toml")),
 ];
@@ -65,7 +71,11 @@ pub enum Setup {
 }
 
 impl Setup {
-    pub const ALL: [Setup; 3] = [Setup::Reference, Setup::ExtendedModel, Setup::ExtendedControl];
+    pub const ALL: [Setup; 3] = [
+        Setup::Reference,
+        Setup::ExtendedModel,
+        Setup::ExtendedControl,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -267,10 +277,12 @@ pub fn from_sources(sources: &[(&str, &str)]) -> Result<Config, ConfigError> {
     let mut doc = Table::new();
     let mut origins = Origins::new("config (embedded defaults)");
     for (name, text) in DEFAULT_FILES.iter().chain(sources.iter()) {
-        let table: Table = text.parse().map_err(|e: toml::de::Error| ConfigError::Syntax {
-            file: name.to_string(),
-            message: e.to_string(),
-        })?;
+        let table: Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| ConfigError::Syntax {
+                file: name.to_string(),
+                message: e.to_string(),
+            })?;
         overlay(&mut doc, table, name, "", &mut origins);
     }
     read_document(&doc, &origins)
@@ -308,7 +320,10 @@ fn read_vehicle(doc: &Table, origins: &Origins, issues: &mut Vec<ConfigIssue>) -
     let mut s = Section::root(doc, "vehicle", origins, issues);
     let rotor_count = s.u64("rotor_count") as usize;
     if rotor_count < 3 && s.has("rotor_count") {
-        s.problem("rotor_count", format!("must be at least 3, got {rotor_count}"));
+        s.problem(
+            "rotor_count",
+            format!("must be at least 3, got {rotor_count}"),
+        );
     }
     let mass_kg = s.positive("mass_kg");
     let inertia_kg_m2 = s.vec3("inertia_kg_m2");
@@ -323,13 +338,19 @@ fn read_vehicle(doc: &Table, origins: &Origins, issues: &mut Vec<ConfigIssue>) -
     if spin_directions.len() != rotor_count {
         s.problem(
             "spin_directions",
-            format!("needs one entry per rotor ({rotor_count}), found {}", spin_directions.len()),
+            format!(
+                "needs one entry per rotor ({rotor_count}), found {}",
+                spin_directions.len()
+            ),
         );
     }
     if spin_directions.iter().any(|k| *k != 1.0 && *k != -1.0) {
         s.problem("spin_directions", "every entry must be 1 or -1");
     } else if spin_directions.iter().sum::<f64>() != 0.0 {
-        s.problem("spin_directions", "must sum to zero, or yaw cannot be balanced at hover");
+        s.problem(
+            "spin_directions",
+            "must sum to zero, or yaw cannot be balanced at hover",
+        );
     }
     let gravity_m_s2 = s.positive("gravity_m_s2");
     let landing_gear_height_m = s.non_negative("landing_gear_height_m");
@@ -346,7 +367,10 @@ fn read_vehicle(doc: &Table, origins: &Origins, issues: &mut Vec<ConfigIssue>) -
             l.problem("tilt_min_rad", "must be less than tilt_max_rad");
         }
         if limits.tilt_min_rad > 0.0 || limits.tilt_max_rad < 0.0 {
-            l.problem("tilt_min_rad", "the tilt range must contain 0 (rotors upright)");
+            l.problem(
+                "tilt_min_rad",
+                "the tilt range must contain 0 (rotors upright)",
+            );
         }
         l.finish();
         limits
@@ -361,7 +385,10 @@ fn read_vehicle(doc: &Table, origins: &Origins, issues: &mut Vec<ConfigIssue>) -
             cutoff_height_m: p.positive("cutoff_height_m"),
         };
         if !(proximity.full_influence_height_m < proximity.cutoff_height_m) {
-            p.problem("cutoff_height_m", "must be greater than full_influence_height_m");
+            p.problem(
+                "cutoff_height_m",
+                "must be greater than full_influence_height_m",
+            );
         }
         p.finish();
         proximity
@@ -380,9 +407,8 @@ fn read_vehicle(doc: &Table, origins: &Origins, issues: &mut Vec<ConfigIssue>) -
         limits,
         proximity,
     };
-    let hover_omega = (v.mass_kg * v.gravity_m_s2
-        / (v.rotor_count as f64 * v.thrust_coefficient))
-        .sqrt();
+    let hover_omega =
+        (v.mass_kg * v.gravity_m_s2 / (v.rotor_count as f64 * v.thrust_coefficient)).sqrt();
     if hover_omega.is_finite() && v.limits.rotor_speed_max_rad_s <= hover_omega * 1.1 {
         s.problem(
             "limits.rotor_speed_max_rad_s",
@@ -393,7 +419,11 @@ fn read_vehicle(doc: &Table, origins: &Origins, issues: &mut Vec<ConfigIssue>) -
     v
 }
 
-fn read_controller(doc: &Table, origins: &Origins, issues: &mut Vec<ConfigIssue>) -> ControllerConfig {
+fn read_controller(
+    doc: &Table,
+    origins: &Origins,
+    issues: &mut Vec<ConfigIssue>,
+) -> ControllerConfig {
     let mut s = Section::root(doc, "controller", origins, issues);
     let setup_name = s.string("setup");
     let setup = match Setup::parse(&setup_name) {
@@ -414,7 +444,10 @@ fn read_controller(doc: &Table, origins: &Origins, issues: &mut Vec<ConfigIssue>
         "measured" => AccelerationFeedback::Measured,
         other => {
             if s.has("acceleration_feedback") {
-                s.problem("acceleration_feedback", format!("unknown value \"{other}\"; expected model or measured"));
+                s.problem(
+                    "acceleration_feedback",
+                    format!("unknown value \"{other}\"; expected model or measured"),
+                );
             }
             AccelerationFeedback::Model
         }
@@ -462,7 +495,11 @@ fn read_controller(doc: &Table, origins: &Origins, issues: &mut Vec<ConfigIssue>
     c
 }
 
-pub(crate) fn read_world(doc: &Table, origins: &Origins, issues: &mut Vec<ConfigIssue>) -> WorldConfig {
+pub(crate) fn read_world(
+    doc: &Table,
+    origins: &Origins,
+    issues: &mut Vec<ConfigIssue>,
+) -> WorldConfig {
     let mut s = Section::root(doc, "world", origins, issues);
     let ground_z_m = s.f64("ground_z_m");
     let mut surfaces = Vec::new();
@@ -495,11 +532,23 @@ fn read_sim(doc: &Table, origins: &Origins, issues: &mut Vec<ConfigIssue>) -> Si
         seed: s.u64("seed"),
     };
     if c.physics_rate_hz == 0 || 1_000_000_000 % c.physics_rate_hz != 0 {
-        s.problem("physics_rate_hz", "must be > 0 and divide 1e9 so that the step is a whole number of ns");
+        s.problem(
+            "physics_rate_hz",
+            "must be > 0 and divide 1e9 so that the step is a whole number of ns",
+        );
     }
-    for (key, rate) in [("control_rate_hz", c.control_rate_hz), ("log_rate_hz", c.log_rate_hz)] {
+    for (key, rate) in [
+        ("control_rate_hz", c.control_rate_hz),
+        ("log_rate_hz", c.log_rate_hz),
+    ] {
         if rate == 0 || c.physics_rate_hz % rate != 0 {
-            s.problem(key, format!("must be > 0 and divide physics_rate_hz ({})", c.physics_rate_hz));
+            s.problem(
+                key,
+                format!(
+                    "must be > 0 and divide physics_rate_hz ({})",
+                    c.physics_rate_hz
+                ),
+            );
         }
     }
     s.finish();
@@ -525,7 +574,9 @@ mod tests {
         let bad = "[vehicle]\nmass_kg = -2.0\nwingspan = 3\n[vehicle.limits]\ntilt_min_rad = 1.2\n\
                    [controller]\nsetup = \"fast\"\n[sim]\ncontrol_rate_hz = 300\n";
         let err = from_sources(&[("my.toml", bad)]).unwrap_err();
-        let ConfigError::Invalid(issues) = err else { panic!("expected Invalid, got {err}") };
+        let ConfigError::Invalid(issues) = err else {
+            panic!("expected Invalid, got {err}")
+        };
         let has = |key: &str, needle: &str| {
             issues
                 .iter()
@@ -533,7 +584,10 @@ mod tests {
         };
         assert!(has("vehicle.mass_kg", "> 0"), "{issues:?}");
         assert!(has("vehicle.wingspan", "unknown key"), "{issues:?}");
-        assert!(has("vehicle.limits.tilt_min_rad", "less than"), "{issues:?}");
+        assert!(
+            has("vehicle.limits.tilt_min_rad", "less than"),
+            "{issues:?}"
+        );
         assert!(has("controller.setup", "unknown setup"), "{issues:?}");
         assert!(has("sim.control_rate_hz", "divide"), "{issues:?}");
         assert_eq!(issues.len(), 6, "{issues:#?}"); // + tilt range must contain 0
@@ -543,9 +597,15 @@ mod tests {
     fn wrong_type_and_syntax_errors_name_the_file() {
         let err = from_sources(&[("a.toml", "[vehicle]\nmass_kg = \"two\"\n")]).unwrap_err();
         let msg = err.to_string();
-        assert!(msg.contains("a.toml: vehicle.mass_kg: expected a number"), "{msg}");
+        assert!(
+            msg.contains("a.toml: vehicle.mass_kg: expected a number"),
+            "{msg}"
+        );
         let err = from_sources(&[("b.toml", "[vehicle\nmass_kg = 2")]).unwrap_err();
-        assert!(matches!(err, ConfigError::Syntax { ref file, .. } if file == "b.toml"), "{err}");
+        assert!(
+            matches!(err, ConfigError::Syntax { ref file, .. } if file == "b.toml"),
+            "{err}"
+        );
     }
 
     #[test]
@@ -557,8 +617,11 @@ mod tests {
 
     #[test]
     fn spin_directions_must_balance() {
-        let err = from_sources(&[("s.toml", "[vehicle]\nspin_directions = [1, 1, 1, -1, 1, -1]\n")])
-            .unwrap_err();
+        let err = from_sources(&[(
+            "s.toml",
+            "[vehicle]\nspin_directions = [1, 1, 1, -1, 1, -1]\n",
+        )])
+        .unwrap_err();
         assert!(err.to_string().contains("sum to zero"), "{err}");
     }
 }

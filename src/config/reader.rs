@@ -199,7 +199,10 @@ impl<'a> Section<'a> {
                 out
             }
             Some(v) => {
-                self.problem(key, format!("expected an array of numbers, found {}", describe(v)));
+                self.problem(
+                    key,
+                    format!("expected an array of numbers, found {}", describe(v)),
+                );
                 Vec::new()
             }
             None => Vec::new(),
@@ -254,7 +257,10 @@ impl<'a> Section<'a> {
                         Value::Table(t) => out.push((format!("{}[{i}]", self.key_path(key)), t)),
                         other => {
                             let d = describe(other);
-                            self.problem(&format!("{key}[{i}]"), format!("expected a table, found {d}"))
+                            self.problem(
+                                &format!("{key}[{i}]"),
+                                format!("expected a table, found {d}"),
+                            )
                         }
                     }
                 }

@@ -4,11 +4,11 @@
 
 use crate::config::{AccelerationFeedback, ControllerConfig, VehicleConfig};
 use crate::model::allocation::{
-    jerk_drift, jerk_matrix, solve_allocation, RotorInputs, Vec12, Vec6,
+    RotorInputs, Vec6, Vec12, jerk_drift, jerk_matrix, solve_allocation,
 };
-use crate::model::cost::{total_cost, CostParams};
-use crate::model::proximity::{omega_rest_near_surface, ProximityLaw};
-use crate::model::{Geometry, Mat3, Rotors, Vec3, N};
+use crate::model::cost::{CostParams, total_cost};
+use crate::model::proximity::{ProximityLaw, omega_rest_near_surface};
+use crate::model::{Geometry, Mat3, N, Rotors, Vec3};
 use crate::msg::{ActuatorCommand, Reference, StateEstimate};
 use crate::world::World;
 
@@ -102,9 +102,14 @@ impl Controller {
             let hub = est.p_w + est.r_wb * self.geom.rotor_pos_b[i];
             let below = self.map.surface_below(&hub, self.geom.radius_m, &self.law);
             let h = hub.z - below.top_z;
-            let axis = est.r_wb * self.geom.rotor_axis_b(i, est.alpha[i]);
-            let daxis = est.r_wb * self.geom.rotor_axis_b_dalpha(i, est.alpha[i]);
-            (lambda[i], dlambda[i]) = self.law.lambda_with_derivative(&axis, &daxis, h, below.coverage);
+            if h >= self.law.cutoff_height_m {
+                continue; // out of reach: lambda = 1, free resting speed
+            }
+            let (axis_b, daxis_b) = self.geom.rotor_axis_and_dalpha_b(i, est.alpha[i]);
+            let (axis, daxis) = (est.r_wb * axis_b, est.r_wb * daxis_b);
+            (lambda[i], dlambda[i]) =
+                self.law
+                    .lambda_with_derivative(&axis, &daxis, h, below.coverage);
             // (5.7) Omega_rest(d) = m g / (n c_f lambda_max(d))
             rest[i] = omega_rest_near_surface(free, self.law.lambda_max(h, below.coverage));
         }
@@ -141,10 +146,17 @@ impl Controller {
             + diag3(g.k_w1, r_bd * reference.omega_dot - omega_dot_b)
             + diag3(g.k_w2, r_bd * reference.omega - est.omega_b)
             + diag3(g.k_w3, e_r);
-        let v = Vec6::new(jerk_lin.x, jerk_lin.y, jerk_lin.z, jerk_ang.x, jerk_ang.y, jerk_ang.z);
+        let v = Vec6::new(
+            jerk_lin.x, jerk_lin.y, jerk_lin.z, jerk_ang.x, jerk_ang.y, jerk_ang.z,
+        );
 
         // (4.8) A(alpha, Omega) and b
-        let rotors = RotorInputs { alpha: est.alpha, omega_sq, lambda, dlambda_dalpha: dlambda };
+        let rotors = RotorInputs {
+            alpha: est.alpha,
+            omega_sq,
+            lambda,
+            dlambda_dalpha: dlambda,
+        };
         let a = jerk_matrix(&self.geom, &est.r_wb, &self.inertia_inv, &rotors);
         let b = jerk_drift(&self.geom, &est.r_wb, &est.omega_b, &f_b);
 

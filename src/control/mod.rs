@@ -5,5 +5,5 @@
 mod controller;
 pub mod trajectory;
 
-pub use controller::{attitude_error, Controller, ControllerDiagnostics};
+pub use controller::{Controller, ControllerDiagnostics, attitude_error};
 pub use trajectory::{Pose, Segment, Trajectory};

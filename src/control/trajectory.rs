@@ -18,12 +18,18 @@ pub struct Pose {
 impl Pose {
     /// A level pose with heading `yaw` (rad, about W z, counter-clockwise seen from above).
     pub fn level(p: Vec3, yaw: f64) -> Pose {
-        Pose { p, r: *Rotation3::from_euler_angles(0.0, 0.0, yaw).matrix() }
+        Pose {
+            p,
+            r: *Rotation3::from_euler_angles(0.0, 0.0, yaw).matrix(),
+        }
     }
 
     /// A pose with ZYX Euler angles roll, pitch, yaw (rad).
     pub fn euler(p: Vec3, roll: f64, pitch: f64, yaw: f64) -> Pose {
-        Pose { p, r: *Rotation3::from_euler_angles(roll, pitch, yaw).matrix() }
+        Pose {
+            p,
+            r: *Rotation3::from_euler_angles(roll, pitch, yaw).matrix(),
+        }
     }
 }
 
@@ -57,7 +63,11 @@ impl Segment {
 
     /// Reference at time t (s); holds `from` before and `to` after the segment.
     pub fn sample(&self, t: f64) -> Reference {
-        let tau = if self.duration > 0.0 { (t - self.t0) / self.duration } else { 1.0 };
+        let tau = if self.duration > 0.0 {
+            (t - self.t0) / self.duration
+        } else {
+            1.0
+        };
         let [s, ds, dds, ddds] = blend7(tau);
         let inside = (0.0..1.0).contains(&tau) && self.duration > 0.0;
         let (k1, k2, k3) = if inside {
@@ -73,7 +83,8 @@ impl Segment {
             .axis_angle()
             .map(|(a, th)| (a.into_inner(), th))
             .unwrap_or((Vec3::z(), 0.0));
-        let r = self.from.r * Rotation3::from_axis_angle(&Unit::new_unchecked(axis), s * angle).matrix();
+        let r = self.from.r
+            * Rotation3::from_axis_angle(&Unit::new_unchecked(axis), s * angle).matrix();
         Reference {
             p: self.from.p + dp * s,
             v: dp * k1,
@@ -97,7 +108,10 @@ pub struct Trajectory {
 impl Trajectory {
     /// Hold one pose forever.
     pub fn hold(pose: Pose) -> Trajectory {
-        Trajectory { segments: Vec::new(), hold: pose }
+        Trajectory {
+            segments: Vec::new(),
+            hold: pose,
+        }
     }
 
     /// Rest-to-rest moves through `waypoints` (pose, duration s), starting at `start` at time t0.
@@ -105,11 +119,19 @@ impl Trajectory {
         let mut segments = Vec::new();
         let (mut t, mut from) = (t0, start);
         for (to, duration) in waypoints {
-            segments.push(Segment { t0: t, duration: *duration, from, to: *to });
+            segments.push(Segment {
+                t0: t,
+                duration: *duration,
+                from,
+                to: *to,
+            });
             t += duration;
             from = *to;
         }
-        Trajectory { segments, hold: from }
+        Trajectory {
+            segments,
+            hold: from,
+        }
     }
 
     pub fn segments(&self) -> &[Segment] {
@@ -144,7 +166,12 @@ mod tests {
     fn blend_has_rest_boundaries_and_its_derivatives_are_consistent() {
         assert_eq!(blend7(0.0), [0.0; 4]);
         let end = blend7(1.0);
-        assert!((end[0] - 1.0).abs() < 1e-12 && end[1].abs() < 1e-9 && end[2].abs() < 1e-9 && end[3].abs() < 1e-9);
+        assert!(
+            (end[0] - 1.0).abs() < 1e-12
+                && end[1].abs() < 1e-9
+                && end[2].abs() < 1e-9
+                && end[3].abs() < 1e-9
+        );
         let h = 1e-6;
         for tau in [0.1, 0.37, 0.5, 0.9] {
             let (a, b) = (blend7(tau - h), blend7(tau + h));
@@ -161,7 +188,12 @@ mod tests {
     fn segment_position_derivatives_are_consistent_and_attitude_rotates_about_one_axis() {
         let from = Pose::level(Vec3::new(0.0, 0.0, 1.0), 0.0);
         let to = Pose::euler(Vec3::new(4.0, 0.0, 1.0), 0.0, 0.0, 1.0);
-        let seg = Segment { t0: 1.0, duration: 8.0, from, to };
+        let seg = Segment {
+            t0: 1.0,
+            duration: 8.0,
+            from,
+            to,
+        };
         let h = 1e-5;
         for t in [1.5, 3.0, 5.0, 8.5] {
             let (a, b, c) = (seg.sample(t - h), seg.sample(t + h), seg.sample(t));

@@ -4,7 +4,7 @@
 
 use nalgebra::{DMatrix, SMatrix, SVector};
 
-use super::{Geometry, Mat3, Rotors, Vec3, N};
+use super::{Geometry, Mat3, N, Rotors, Vec3};
 
 /// A(alpha, Omega), 6 x 2n: rows (p_dddot, omega_b_ddot), columns (Omega_dot, omega_alpha).
 pub type JerkMatrix = SMatrix<f64, 6, { 2 * N }>;
@@ -45,23 +45,39 @@ pub fn wrench_matrix(geom: &Geometry, alpha: &[f64], lambda: &[f64]) -> DMatrix<
 
 /// d/d alpha_i of wrench column i: force c_f (lambda' a + lambda a'), torque likewise plus the
 /// drag term k_i c_tau a'.
-fn wrench_column_dalpha(geom: &Geometry, i: usize, alpha: f64, lambda: f64, dlambda: f64) -> (Vec3, Vec3) {
-    let a = geom.rotor_axis_b(i, alpha);
-    let da = geom.rotor_axis_b_dalpha(i, alpha);
+fn wrench_column_and_dalpha(
+    geom: &Geometry,
+    i: usize,
+    alpha: f64,
+    lambda: f64,
+    dlambda: f64,
+) -> [Vec3; 4] {
+    let (a, da) = geom.rotor_axis_and_dalpha_b(i, alpha);
+    let o = &geom.rotor_pos_b[i];
+    let k = geom.spin[i] * geom.c_tau;
+    let f = a * (geom.c_f * lambda);
     let df = (a * dlambda + da * lambda) * geom.c_f;
-    let dt = geom.rotor_pos_b[i].cross(&df) + da * (geom.spin[i] * geom.c_tau);
-    (df, dt)
+    [f, o.cross(&f) + a * k, df, o.cross(&df) + da * k]
 }
 
 /// (4.8) A(alpha, Omega) = J_R [J_alpha(alpha), sum_i d j_i / d alpha_i Omega_i], with
 /// J_R = blockdiag(R_B^W / m, J^-1).
-pub fn jerk_matrix(geom: &Geometry, r_wb: &Mat3, inertia_inv: &Mat3, rotors: &RotorInputs) -> JerkMatrix {
+pub fn jerk_matrix(
+    geom: &Geometry,
+    r_wb: &Mat3,
+    inertia_inv: &Mat3,
+    rotors: &RotorInputs,
+) -> JerkMatrix {
     let mut a = JerkMatrix::zeros();
     let r_over_m = r_wb / geom.mass_kg;
     for i in 0..N {
-        let (f, t) = geom.wrench_column(i, rotors.alpha[i], rotors.lambda[i]);
-        let (df, dt) =
-            wrench_column_dalpha(geom, i, rotors.alpha[i], rotors.lambda[i], rotors.dlambda_dalpha[i]);
+        let [f, t, df, dt] = wrench_column_and_dalpha(
+            geom,
+            i,
+            rotors.alpha[i],
+            rotors.lambda[i],
+            rotors.dlambda_dalpha[i],
+        );
         a.fixed_view_mut::<3, 1>(0, i).copy_from(&(r_over_m * f));
         a.fixed_view_mut::<3, 1>(3, i).copy_from(&(inertia_inv * t));
         a.fixed_view_mut::<3, 1>(0, N + i)
@@ -80,9 +96,11 @@ pub fn jerk_drift(geom: &Geometry, r_wb: &Mat3, omega_b: &Vec3, f_b: &Vec3) -> V
     Vec6::new(lin.x, lin.y, lin.z, 0.0, 0.0, 0.0)
 }
 
-/// A^+ = A^T (A A^T + damping I)^-1. With damping 0 this is the Moore-Penrose inverse of a
-/// full-row-rank A; a small damping keeps it bounded when A nears rank loss (Omega_i -> 0).
-pub fn pseudo_inverse(a: &JerkMatrix, damping: f64) -> Result<JerkPinv, AllocError> {
+/// Cholesky factor of A A^T + damping I, or an error when A has lost rank.
+fn damped_gram(
+    a: &JerkMatrix,
+    damping: f64,
+) -> Result<nalgebra::Cholesky<f64, nalgebra::U6>, AllocError> {
     let mut aat = a * a.transpose();
     for k in 0..6 {
         aat[(k, k)] += damping;
@@ -94,12 +112,18 @@ pub fn pseudo_inverse(a: &JerkMatrix, damping: f64) -> Result<JerkPinv, AllocErr
         lo = lo.min(l[(k, k)] * l[(k, k)]);
         hi = hi.max(l[(k, k)] * l[(k, k)]);
     }
-    if !(lo > 1e-14 * hi) {
-        return Err(AllocError::RankDeficient { min_pivot: lo });
+    if lo > 1e-14 * hi {
+        Ok(chol)
+    } else {
+        Err(AllocError::RankDeficient { min_pivot: lo })
     }
+}
+
+/// A^+ = A^T (A A^T + damping I)^-1. With damping 0 this is the Moore-Penrose inverse of a
+/// full-row-rank A; a small damping keeps it bounded when A nears rank loss (Omega_i -> 0).
+pub fn pseudo_inverse(a: &JerkMatrix, damping: f64) -> Result<JerkPinv, AllocError> {
     // A^+ = A^T X with (A A^T) X = I, solved as X^T = (A A^T)^-1 A (A A^T is symmetric).
-    let x = chol.solve(a);
-    Ok(x.transpose())
+    Ok(damped_gram(a, damping)?.solve(a).transpose())
 }
 
 /// (4.9) null-space term (I - A^+ A) z, without forming the 2n x 2n projector.
@@ -116,10 +140,17 @@ pub fn null_space_project(a: &JerkMatrix, a_pinv: &JerkPinv, z: &Vec12) -> Vec12
 /// (Omega_dot / omega_scale, omega_alpha) with omega_scale = Omega_rest, i.e. the weighted
 /// pseudo-inverse A^+_W = W^-1 A^T (A W^-1 A^T)^-1, W = diag(omega_scale^-2 I, I).
 /// A u = rhs still holds exactly and the null-space term still leaves the output unchanged.
-pub fn solve_allocation(a: &JerkMatrix, rhs: &Vec6, z: &Vec12, omega_scale: f64, damping: f64) -> Result<Vec12, AllocError> {
+pub fn solve_allocation(
+    a: &JerkMatrix,
+    rhs: &Vec6,
+    z: &Vec12,
+    omega_scale: f64,
+    damping: f64,
+) -> Result<Vec12, AllocError> {
     let (a_s, z_s) = normalise(a, z, omega_scale);
-    let a_pinv = pseudo_inverse(&a_s, damping)?;
-    let mut u = a_pinv * rhs + null_space_project(&a_s, &a_pinv, &z_s);
+    // A^+ rhs + (I - A^+ A) z = z + A^T (A A^T)^-1 (rhs - A z): one 6x6 solve, no 12x6 inverse.
+    let y = damped_gram(&a_s, damping)?.solve(&(rhs - a_s * z_s));
+    let mut u = z_s + a_s.transpose() * y;
     for i in 0..N {
         u[i] *= omega_scale;
     }
@@ -217,6 +248,31 @@ mod tests {
                 assert!((a[(3 + k, 6 + i)] - dang[k]).abs() < 1e-6, "ang {i} {k}");
             }
         }
+    }
+
+    #[test]
+    fn solve_allocation_equals_the_explicit_pseudo_inverse_form() {
+        let g = thesis();
+        let inv = g.inertia.try_inverse().unwrap();
+        let r = *nalgebra::Rotation3::from_euler_angles(0.2, 0.1, -0.3).matrix();
+        let rotors = RotorInputs {
+            alpha: [0.3, -0.1, 0.2, 0.0, 0.1, -0.3],
+            omega_sq: [3000.0, 3500.0, 2800.0, 3300.0, 3100.0, 3600.0],
+            lambda: [1.0; 6],
+            dlambda_dalpha: [0.0; 6],
+        };
+        let a = jerk_matrix(&g, &r, &inv, &rotors);
+        let rhs = Vec6::new(0.3, -0.2, 1.0, 0.5, -0.4, 0.1);
+        let z = Vec12::from_fn(|i, _| (i as f64 - 5.0) * 7.0);
+        let u = solve_allocation(&a, &rhs, &z, 3270.0, 0.0).unwrap();
+        let (a_s, z_s) = normalise(&a, &z, 3270.0);
+        let p = pseudo_inverse(&a_s, 0.0).unwrap();
+        let mut explicit = p * rhs + null_space_project(&a_s, &p, &z_s);
+        for i in 0..N {
+            explicit[i] *= 3270.0;
+        }
+        assert!((u - explicit).norm() < 1e-9 * explicit.norm());
+        assert!((a * u - rhs).norm() < 1e-9);
     }
 
     #[test]

@@ -62,7 +62,12 @@ mod tests {
     use super::*;
 
     fn p() -> CostParams {
-        CostParams { k_h1: 1.0, k_h2: 1.0, omega_min: 9.0, omega_rest: 3270.0 }
+        CostParams {
+            k_h1: 1.0,
+            k_h2: 1.0,
+            omega_min: 9.0,
+            omega_rest: 3270.0,
+        }
     }
 
     #[test]
@@ -89,7 +94,11 @@ mod tests {
         for w in [500.0, 2000.0, 3200.0, 3300.0, 5000.0] {
             let e = 1e-3;
             let fd = (p.h(w + e) - p.h(w - e)) / (2.0 * e);
-            assert!((fd - p.dh(w)).abs() < 1e-6 * (1.0 + fd.abs()), "{w}: {fd} vs {}", p.dh(w));
+            assert!(
+                (fd - p.dh(w)).abs() < 1e-6 * (1.0 + fd.abs()),
+                "{w}: {fd} vs {}",
+                p.dh(w)
+            );
         }
     }
 

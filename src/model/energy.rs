@@ -22,7 +22,10 @@ pub struct EnergyMeter {
 
 impl EnergyMeter {
     pub fn new(n: usize) -> EnergyMeter {
-        EnergyMeter { per_rotor_j: vec![0.0; n], total_j: 0.0 }
+        EnergyMeter {
+            per_rotor_j: vec![0.0; n],
+            total_j: 0.0,
+        }
     }
 
     /// Adds one step of length `dt` s between squared speeds `before` and `after`.

@@ -8,6 +8,8 @@ use crate::config::VehicleConfig;
 pub struct Geometry {
     /// Arm angle of rotor i about body z, rad: (i-1) 2 pi / n (eq. 2.1).
     pub arm_angle_rad: Vec<f64>,
+    /// (sin, cos) of each arm angle, computed once.
+    arm_sin_cos: Vec<(f64, f64)>,
     /// Rotor centre O_Pi in the body frame B, m (eq. 2.2).
     pub rotor_pos_b: Vec<Vec3>,
     /// k_Pi, +1 or -1 (eq. 2.5).
@@ -36,6 +38,7 @@ impl Geometry {
             .map(|b| Vec3::new(v.arm_length_m * b.cos(), v.arm_length_m * b.sin(), 0.0))
             .collect();
         Geometry {
+            arm_sin_cos: arm_angle_rad.iter().map(|b| b.sin_cos()).collect(),
             arm_angle_rad,
             rotor_pos_b,
             spin: v.spin_directions.clone(),
@@ -54,14 +57,30 @@ impl Geometry {
 
     /// Thrust axis Z_Pi in B: (2.1) R_Pi^B e3 = R_Z(beta_i) R_X(alpha_i) e3.
     pub fn rotor_axis_b(&self, i: usize, alpha: f64) -> Vec3 {
-        let (sb, cb) = self.arm_angle_rad[i].sin_cos();
+        let (sb, cb) = self.arm_sin_cos[i];
         let (sa, ca) = alpha.sin_cos();
         Vec3::new(sb * sa, -cb * sa, ca)
     }
 
+    /// [`Geometry::rotor_axis_b`] from sin(alpha), cos(alpha).
+    pub fn rotor_axis_from_sin_cos(&self, i: usize, sin_alpha: f64, cos_alpha: f64) -> Vec3 {
+        let (sb, cb) = self.arm_sin_cos[i];
+        Vec3::new(sb * sin_alpha, -cb * sin_alpha, cos_alpha)
+    }
+
+    /// The axis and its derivative with one sin/cos evaluation.
+    pub fn rotor_axis_and_dalpha_b(&self, i: usize, alpha: f64) -> (Vec3, Vec3) {
+        let (sb, cb) = self.arm_sin_cos[i];
+        let (sa, ca) = alpha.sin_cos();
+        (
+            Vec3::new(sb * sa, -cb * sa, ca),
+            Vec3::new(sb * ca, -cb * ca, -sa),
+        )
+    }
+
     /// d/d alpha_i of [`Geometry::rotor_axis_b`].
     pub fn rotor_axis_b_dalpha(&self, i: usize, alpha: f64) -> Vec3 {
-        let (sb, cb) = self.arm_angle_rad[i].sin_cos();
+        let (sb, cb) = self.arm_sin_cos[i];
         let (sa, ca) = alpha.sin_cos();
         Vec3::new(sb * ca, -cb * ca, -sa)
     }
@@ -78,18 +97,33 @@ impl Geometry {
     pub fn wrench_column(&self, i: usize, alpha: f64, lambda: f64) -> (Vec3, Vec3) {
         let a = self.rotor_axis_b(i, alpha);
         let s = self.c_f * lambda;
-        (a * s, self.rotor_pos_b[i].cross(&a) * s + a * (self.spin[i] * self.c_tau))
+        (
+            a * s,
+            self.rotor_pos_b[i].cross(&a) * s + a * (self.spin[i] * self.c_tau),
+        )
     }
 
     /// Body wrench of all rotors (eq. 2.6, 2.7 with 5.1): returns (f_b, tau_b).
     /// `omega_sq[i]` is Omega_i = w_i^2, `lambda[i]` the proximity thrust ratio.
     pub fn body_wrench(&self, omega_sq: &[f64], alpha: &[f64], lambda: &[f64]) -> (Vec3, Vec3) {
+        self.body_wrench_from_axes(omega_sq, |i| self.rotor_axis_b(i, alpha[i]), lambda)
+    }
+
+    /// [`Geometry::body_wrench`] with the rotor axes in B already known.
+    pub fn body_wrench_from_axes(
+        &self,
+        omega_sq: &[f64],
+        axis_b: impl Fn(usize) -> Vec3,
+        lambda: &[f64],
+    ) -> (Vec3, Vec3) {
         let mut f = Vec3::zeros();
         let mut tau = Vec3::zeros();
         for i in 0..self.rotor_count() {
-            let (fi, ti) = self.wrench_column(i, alpha[i], lambda[i]);
-            f += fi * omega_sq[i];
-            tau += ti * omega_sq[i];
+            let a = axis_b(i);
+            let thrust = a * (self.c_f * lambda[i] * omega_sq[i]);
+            f += thrust;
+            tau +=
+                self.rotor_pos_b[i].cross(&thrust) + a * (self.spin[i] * self.c_tau * omega_sq[i]);
         }
         (f, tau)
     }

@@ -28,6 +28,8 @@ pub struct ProximityLaw {
     pub min_distance_m: f64,
     pub full_influence_height_m: f64,
     pub cutoff_height_m: f64,
+    /// 2 K1 - 1, the exponent of cos(phi).
+    exponent: i32,
 }
 
 impl ProximityLaw {
@@ -38,12 +40,13 @@ impl ProximityLaw {
             min_distance_m: c.min_distance_m,
             full_influence_height_m: c.full_influence_height_m,
             cutoff_height_m: c.cutoff_height_m,
+            exponent: (2.0 * c.k1 - 1.0).round() as i32,
         }
     }
 
     /// Exponent 2 K1 - 1 of cos(phi).
     fn exponent(&self) -> i32 {
-        (2.0 * self.k1 - 1.0).round() as i32
+        self.exponent
     }
 
     /// C1 smoothstep: 1 below full influence, 0 above the cutoff.
@@ -74,12 +77,18 @@ impl ProximityLaw {
             return 1.0;
         }
         let d = (h - self.radius_m * sin_phi).max(self.min_distance_m);
-        1.0 + mu * self.taper(h) * self.radius_m / (self.k1 * d) * cos_phi.powi(self.exponent())
+        1.0 + mu * self.taper(h) * self.radius_m / (self.k1 * d) * pow_int(cos_phi, self.exponent())
     }
 
     /// lambda and d lambda / d alpha for a rotor whose axis in W is `axis_w` with
     /// derivative `daxis_w` with respect to its tilt, over a horizontal surface (normal +z).
-    pub fn lambda_with_derivative(&self, axis_w: &Vec3, daxis_w: &Vec3, h: f64, mu: f64) -> (f64, f64) {
+    pub fn lambda_with_derivative(
+        &self,
+        axis_w: &Vec3,
+        daxis_w: &Vec3,
+        h: f64,
+        mu: f64,
+    ) -> (f64, f64) {
         let c = axis_w.z;
         if h <= 0.0 || mu <= 0.0 || c <= 0.0 {
             return (1.0, 0.0);
@@ -96,9 +105,9 @@ impl ProximityLaw {
         };
         let n = self.exponent();
         let k = mu * self.taper(h) * self.radius_m / self.k1;
-        let cn = c.powi(n);
+        let cn = pow_int(c, n);
         let lambda = 1.0 + k * cn / d;
-        let dlambda = k * (n as f64 * c.powi(n - 1) * dc / d - cn * dd / (d * d));
+        let dlambda = k * (n as f64 * pow_int(c, n - 1) * dc / d - cn * dd / (d * d));
         (lambda, dlambda)
     }
 
@@ -125,6 +134,20 @@ impl ProximityLaw {
     }
 }
 
+/// x^n for n >= 0 by repeated squaring (the exponent 2 K1 - 1 is only known at run time, and
+/// `powi` then falls back to a slow library loop).
+fn pow_int(x: f64, n: i32) -> f64 {
+    let (mut base, mut e, mut acc) = (x, n.max(0) as u32, 1.0);
+    while e > 0 {
+        if e & 1 == 1 {
+            acc *= base;
+        }
+        base *= base;
+        e >>= 1;
+    }
+    acc
+}
+
 /// (5.7) Omega_rest(d) = m g / (n c_f lambda_max(d)) = Omega_rest / lambda_max.
 pub fn omega_rest_near_surface(omega_rest_free: f64, lambda_max: f64) -> f64 {
     omega_rest_free / lambda_max
@@ -137,6 +160,9 @@ pub fn disk_rect_coverage(cx: f64, cy: f64, r: f64, x0: f64, x1: f64, y0: f64, y
     if ax0 >= r || ax1 <= -r || ay0 >= r || ay1 <= -r {
         return 0.0;
     }
+    if ax0 <= -r && ax1 >= r && ay0 <= -r && ay1 >= r {
+        return 1.0; // the disk lies inside: the common case, without any transcendental call
+    }
     let area = corner_area(ax1, ay1, r) - corner_area(ax0, ay1, r) - corner_area(ax1, ay0, r)
         + corner_area(ax0, ay0, r);
     (area / (std::f64::consts::PI * r * r)).clamp(0.0, 1.0)
@@ -146,7 +172,9 @@ pub fn disk_rect_coverage(cx: f64, cy: f64, r: f64, x0: f64, x1: f64, y0: f64, y
 fn corner_area(x: f64, y: f64, r: f64) -> f64 {
     let xe = x.clamp(-r, r);
     // S(X) = integral of sqrt(r^2 - X^2) dX
-    let s_int = |t: f64| 0.5 * (t * (r * r - t * t).max(0.0).sqrt() + r * r * (t / r).clamp(-1.0, 1.0).asin());
+    let s_int = |t: f64| {
+        0.5 * (t * (r * r - t * t).max(0.0).sqrt() + r * r * (t / r).clamp(-1.0, 1.0).asin())
+    };
     let half_chord = |a: f64, b: f64| s_int(b) - s_int(a); // integral of s over [a, b]
     if y >= r {
         return 2.0 * half_chord(-r, xe);
@@ -219,7 +247,10 @@ mod tests {
                 .map(|p: f64| l.lambda(p.cos(), p.sin(), h, 1.0))
                 .fold(1.0, f64::max);
             let lm = l.lambda_max(h, 1.0);
-            assert!(lm >= grid - 1e-9 && lm - grid < 1e-5, "h={h}: {lm} vs {grid}");
+            assert!(
+                lm >= grid - 1e-9 && lm - grid < 1e-5,
+                "h={h}: {lm} vs {grid}"
+            );
         }
     }
 
@@ -231,13 +262,21 @@ mod tests {
         for alpha in [-0.3, -0.05, 0.02, 0.2] {
             for i in 0..6 {
                 let ax = |a: f64| r * g.rotor_axis_b(i, a);
-                let (_, d) = l.lambda_with_derivative(&ax(alpha), &(r * g.rotor_axis_b_dalpha(i, alpha)), 0.15, 0.8);
+                let (_, d) = l.lambda_with_derivative(
+                    &ax(alpha),
+                    &(r * g.rotor_axis_b_dalpha(i, alpha)),
+                    0.15,
+                    0.8,
+                );
                 let h = 1e-6;
                 let z = Vec3::zeros();
                 let fd = (l.lambda_with_derivative(&ax(alpha + h), &z, 0.15, 0.8).0
                     - l.lambda_with_derivative(&ax(alpha - h), &z, 0.15, 0.8).0)
                     / (2.0 * h);
-                assert!((fd - d).abs() < 1e-5, "alpha {alpha} rotor {i}: {fd} vs {d}");
+                assert!(
+                    (fd - d).abs() < 1e-5,
+                    "alpha {alpha} rotor {i}: {fd} vs {d}"
+                );
             }
         }
     }

@@ -2,7 +2,7 @@
 
 use nalgebra::{Quaternion, UnitQuaternion};
 
-use crate::model::{Mat3, Rotors, Vec3, N};
+use crate::model::{Mat3, N, Rotors, Vec3};
 
 /// The full plant state.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -69,13 +69,22 @@ pub fn advance(s: &PlantState, d: &Derivative, k: f64) -> PlantState {
 
 /// The RK4 combination (k1 + 2 k2 + 2 k3 + k4) / 6.
 pub fn rk4_combine(k: [&Derivative; 4]) -> Derivative {
-    let c = |f: &dyn Fn(&Derivative) -> Vec3| (f(k[0]) + f(k[1]) * 2.0 + f(k[2]) * 2.0 + f(k[3])) / 6.0;
+    let c =
+        |f: &dyn Fn(&Derivative) -> Vec3| (f(k[0]) + f(k[1]) * 2.0 + f(k[2]) * 2.0 + f(k[3])) / 6.0;
     let q_dot = (k[0].q_dot + k[1].q_dot * 2.0 + k[2].q_dot * 2.0 + k[3].q_dot) / 6.0;
     let mut omega_sq_dot = [0.0; N];
     let mut alpha_dot = [0.0; N];
     for i in 0..N {
-        omega_sq_dot[i] = (k[0].omega_sq_dot[i] + 2.0 * k[1].omega_sq_dot[i] + 2.0 * k[2].omega_sq_dot[i] + k[3].omega_sq_dot[i]) / 6.0;
-        alpha_dot[i] = (k[0].alpha_dot[i] + 2.0 * k[1].alpha_dot[i] + 2.0 * k[2].alpha_dot[i] + k[3].alpha_dot[i]) / 6.0;
+        omega_sq_dot[i] = (k[0].omega_sq_dot[i]
+            + 2.0 * k[1].omega_sq_dot[i]
+            + 2.0 * k[2].omega_sq_dot[i]
+            + k[3].omega_sq_dot[i])
+            / 6.0;
+        alpha_dot[i] = (k[0].alpha_dot[i]
+            + 2.0 * k[1].alpha_dot[i]
+            + 2.0 * k[2].alpha_dot[i]
+            + k[3].alpha_dot[i])
+            / 6.0;
     }
     Derivative {
         p_dot: c(&|d| d.p_dot),

@@ -1,10 +1,10 @@
 //! The plant: state, actuator limits, proximity per rotor, RK4 step and contact.
 
 use super::contact;
-use super::dynamics::{advance, rigid_body_derivative, rk4_combine, Derivative, PlantState};
+use super::dynamics::{Derivative, PlantState, advance, rigid_body_derivative, rk4_combine};
 use crate::config::{LimitsConfig, VehicleConfig};
 use crate::model::proximity::ProximityLaw;
-use crate::model::{Geometry, Mat3, Rotors, Vec3, N};
+use crate::model::{Geometry, Mat3, N, Rotors, Vec3};
 use crate::msg::{ActuatorCommand, StateEstimate};
 use crate::world::{SurfaceBelow, World};
 
@@ -34,9 +34,39 @@ impl PlantLimits {
     /// Limits a commanded rate so that it respects the rate bound and does not push a state
     /// that already sits at a bound further out.
     fn limit_rate(rate: f64, max_rate: f64, value: f64, lo: f64, hi: f64) -> f64 {
-        let r = if rate.is_finite() { rate.clamp(-max_rate, max_rate) } else { 0.0 };
-        if (value <= lo && r < 0.0) || (value >= hi && r > 0.0) { 0.0 } else { r }
+        let r = if rate.is_finite() {
+            rate.clamp(-max_rate, max_rate)
+        } else {
+            0.0
+        };
+        if (value <= lo && r < 0.0) || (value >= hi && r > 0.0) {
+            0.0
+        } else {
+            r
+        }
     }
+}
+
+/// A derivative with the per-rotor quantities computed on the way.
+struct Evaluation {
+    d: Derivative,
+    lambda: Rotors,
+    height: Rotors,
+}
+
+/// sin and cos of (alpha + delta) from those of alpha. delta is one step of tilt (< 0.01 rad at
+/// the default limits), where the Taylor series to delta^5 is exact in double precision.
+fn shifted_sin_cos((s, c): (f64, f64), delta: f64) -> (f64, f64) {
+    let (sd, cd) = if delta.abs() < 0.01 {
+        let d2 = delta * delta;
+        (
+            delta * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0)),
+            1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0)),
+        )
+    } else {
+        delta.sin_cos()
+    };
+    (s * cd + c * sd, c * cd - s * sd)
 }
 
 /// What each rotor sees of the environment in the current step.
@@ -91,15 +121,20 @@ impl Plant {
             state: initial,
             last_derivative: zero,
             env: RotorEnvironment {
-                below: [SurfaceBelow { top_z: 0.0, coverage: 0.0, surface: None }; N],
+                below: [SurfaceBelow {
+                    top_z: 0.0,
+                    coverage: 0.0,
+                    surface: None,
+                }; N],
                 lambda: [1.0; N],
                 height: [f64::INFINITY; N],
             },
         };
         plant.refresh_environment();
         let r_wb = *plant.state.q_wb.to_rotation_matrix().matrix();
-        (plant.env.lambda, plant.env.height) = plant.lambdas(&plant.state, &r_wb);
-        plant.last_derivative = plant.derivative(&plant.state, &[0.0; N], &[0.0; N]);
+        let axes = plant.axes_b(&plant.state);
+        (plant.env.lambda, plant.env.height) = plant.lambdas(&plant.state, &r_wb, &axes);
+        plant.last_derivative = plant.evaluate(&plant.state, &axes, &[0.0; N], &[0.0; N]).d;
         plant
     }
 
@@ -114,32 +149,50 @@ impl Plant {
         let r_wb = *self.state.q_wb.to_rotation_matrix().matrix();
         for i in 0..N {
             let hub = self.rotor_hub_w(&self.state, &r_wb, i);
-            self.env.below[i] = self.world.surface_below(&hub, self.geom.radius_m, &self.law);
+            self.env.below[i] = self
+                .world
+                .surface_below(&hub, self.geom.radius_m, &self.law);
         }
     }
 
-    /// Per-rotor lambda_i and hub heights for state `s`.
-    fn lambdas(&self, s: &PlantState, r_wb: &Mat3) -> (Rotors, Rotors) {
+    /// Per-rotor lambda_i and hub heights for state `s`, given the rotor axes in B.
+    /// Only the vertical row of R_B^W matters: hub height and cos(phi) = (R a_b)_z, and
+    /// sin(phi) = sqrt(1 - cos^2(phi)) since the axis is a unit vector.
+    fn lambdas(&self, s: &PlantState, r_wb: &Mat3, axes_b: &[Vec3; N]) -> (Rotors, Rotors) {
         let mut lambda = [1.0; N];
         let mut height = [f64::INFINITY; N];
+        let up = r_wb.row(2).transpose();
         for i in 0..N {
             let below = &self.env.below[i];
-            let h = self.rotor_hub_w(s, r_wb, i).z - below.top_z;
+            let h = s.p_w.z + up.dot(&self.geom.rotor_pos_b[i]) - below.top_z;
             height[i] = h;
-            if self.proximity {
-                let a = r_wb * self.geom.rotor_axis_b(i, s.alpha[i]);
-                let sin_phi = (a.x * a.x + a.y * a.y).sqrt();
-                lambda[i] = self.law.lambda(a.z, sin_phi, h, below.coverage);
+            if self.proximity && h < self.law.cutoff_height_m {
+                let cos_phi = up.dot(&axes_b[i]);
+                let sin_phi = (1.0 - cos_phi * cos_phi).max(0.0).sqrt();
+                lambda[i] = self.law.lambda(cos_phi, sin_phi, h, below.coverage);
             }
         }
         (lambda, height)
     }
 
-    fn derivative(&self, s: &PlantState, omega_sq_rate: &Rotors, tilt_rate: &Rotors) -> Derivative {
+    fn axes_b(&self, s: &PlantState) -> [Vec3; N] {
+        std::array::from_fn(|i| self.geom.rotor_axis_b(i, s.alpha[i]))
+    }
+
+    /// x_dot = f(x, u) with the rotor axes in B given (they depend only on alpha).
+    fn evaluate(
+        &self,
+        s: &PlantState,
+        axes: &[Vec3; N],
+        omega_sq_rate: &Rotors,
+        tilt_rate: &Rotors,
+    ) -> Evaluation {
         let r_wb = *s.q_wb.to_rotation_matrix().matrix();
-        let (lambda, _) = self.lambdas(s, &r_wb);
+        let (lambda, height) = self.lambdas(s, &r_wb, axes);
         let omega_sq = s.omega_sq.map(|w| w.max(0.0));
-        let (f_b, tau_b) = self.geom.body_wrench(&omega_sq, &s.alpha, &lambda);
+        let (f_b, tau_b) = self
+            .geom
+            .body_wrench_from_axes(&omega_sq, |i| axes[i], &lambda);
         let (v_dot, q_dot, omega_dot) = rigid_body_derivative(
             s,
             &r_wb,
@@ -150,14 +203,15 @@ impl Plant {
             &self.geom.inertia,
             &self.inertia_inv,
         );
-        Derivative {
+        let d = Derivative {
             p_dot: s.v_w,
             v_dot,
             q_dot,
             omega_dot,
             omega_sq_dot: *omega_sq_rate,
             alpha_dot: *tilt_rate,
-        }
+        };
+        Evaluation { d, lambda, height }
     }
 
     /// Advances the plant by `dt` seconds with the actuator rates held constant (zero-order
@@ -168,35 +222,68 @@ impl Plant {
         let mut w_rate = [0.0; N];
         let mut a_rate = [0.0; N];
         for i in 0..N {
-            w_rate[i] = PlantLimits::limit_rate(cmd.omega_sq_rate[i], l.omega_sq_rate_max, s0.omega_sq[i], 0.0, l.omega_sq_max);
-            a_rate[i] = PlantLimits::limit_rate(cmd.tilt_rate[i], l.tilt_rate_max, s0.alpha[i], l.tilt_min, l.tilt_max);
+            w_rate[i] = PlantLimits::limit_rate(
+                cmd.omega_sq_rate[i],
+                l.omega_sq_rate_max,
+                s0.omega_sq[i],
+                0.0,
+                l.omega_sq_max,
+            );
+            a_rate[i] = PlantLimits::limit_rate(
+                cmd.tilt_rate[i],
+                l.tilt_rate_max,
+                s0.alpha[i],
+                l.tilt_min,
+                l.tilt_max,
+            );
         }
         self.refresh_environment();
-        let k1 = self.derivative(&s0, &w_rate, &a_rate);
-        let k2 = self.derivative(&advance(&s0, &k1, dt / 2.0), &w_rate, &a_rate);
-        let k3 = self.derivative(&advance(&s0, &k2, dt / 2.0), &w_rate, &a_rate);
-        let k4 = self.derivative(&advance(&s0, &k3, dt), &w_rate, &a_rate);
+        // alpha moves linearly within the step, so the stage axes follow from one sin/cos per rotor.
+        let sc0: [(f64, f64); N] = std::array::from_fn(|i| s0.alpha[i].sin_cos());
+        let axes_at = |fraction: f64| -> [Vec3; N] {
+            std::array::from_fn(|i| {
+                let (sa, ca) = shifted_sin_cos(sc0[i], a_rate[i] * dt * fraction);
+                self.geom.rotor_axis_from_sin_cos(i, sa, ca)
+            })
+        };
+        let (axes_0, axes_half, axes_1) = (axes_at(0.0), axes_at(0.5), axes_at(1.0));
+        let k1 = self.evaluate(&s0, &axes_0, &w_rate, &a_rate).d;
+        let k2 = self
+            .evaluate(&advance(&s0, &k1, dt / 2.0), &axes_half, &w_rate, &a_rate)
+            .d;
+        let k3 = self
+            .evaluate(&advance(&s0, &k2, dt / 2.0), &axes_half, &w_rate, &a_rate)
+            .d;
+        let k4 = self
+            .evaluate(&advance(&s0, &k3, dt), &axes_1, &w_rate, &a_rate)
+            .d;
         let mut s = advance(&s0, &rk4_combine([&k1, &k2, &k3, &k4]), dt);
         s.q_wb = nalgebra::UnitQuaternion::new_normalize(*s.q_wb.quaternion());
+        let mut clamped = false;
         for i in 0..N {
             s.omega_sq[i] = s.omega_sq[i].clamp(0.0, l.omega_sq_max);
-            s.alpha[i] = s.alpha[i].clamp(l.tilt_min, l.tilt_max);
+            let a = s.alpha[i].clamp(l.tilt_min, l.tilt_max);
+            clamped |= a != s.alpha[i];
+            s.alpha[i] = a;
         }
-        let free = self.derivative(&s, &w_rate, &a_rate);
-        let contact = contact::resolve(&mut s, &self.world, self.gear_height, free.v_dot.z);
+        let axes_end = if clamped { self.axes_b(&s) } else { axes_1 };
+        let free = self.evaluate(&s, &axes_end, &w_rate, &a_rate);
+        let contact = contact::resolve(&mut s, &self.world, self.gear_height, free.d.v_dot.z);
         self.state = s;
-        let mut d = if contact { self.derivative(&s, &w_rate, &a_rate) } else { free };
+        let mut end = if contact {
+            self.evaluate(&s, &axes_end, &w_rate, &a_rate)
+        } else {
+            free
+        };
         if s.landed {
-            d.v_dot = Vec3::zeros();
-            d.omega_dot = Vec3::zeros();
-        } else if contact && d.v_dot.z < 0.0 {
-            d.v_dot.z = 0.0;
+            end.d.v_dot = Vec3::zeros();
+            end.d.omega_dot = Vec3::zeros();
+        } else if contact && end.d.v_dot.z < 0.0 {
+            end.d.v_dot.z = 0.0;
         }
-        let r_wb = *s.q_wb.to_rotation_matrix().matrix();
-        let (lambda, height) = self.lambdas(&s, &r_wb);
-        self.env.lambda = lambda;
-        self.env.height = height;
-        self.last_derivative = d;
+        self.env.lambda = end.lambda;
+        self.env.height = end.height;
+        self.last_derivative = end.d;
     }
 
     /// Accelerometer reading: specific force R^T (p_ddot + g e3) in B, m/s^2.
@@ -223,7 +310,8 @@ impl Plant {
 
     /// Wrench (f_b, tau_b) the rotors produce in the current state.
     pub fn rotor_wrench_b(&self) -> (Vec3, Vec3) {
-        self.geom.body_wrench(&self.state.omega_sq, &self.state.alpha, &self.env.lambda)
+        self.geom
+            .body_wrench(&self.state.omega_sq, &self.state.alpha, &self.env.lambda)
     }
 }
 
@@ -253,7 +341,11 @@ mod tests {
         for _ in 0..2000 {
             p.step(&ActuatorCommand::default(), 1e-3);
         }
-        assert!((p.state.p_w - Vec3::new(0.0, 0.0, 5.0)).norm() < 1e-9, "{:?}", p.state.p_w);
+        assert!(
+            (p.state.p_w - Vec3::new(0.0, 0.0, 5.0)).norm() < 1e-9,
+            "{:?}",
+            p.state.p_w
+        );
         assert!(p.state.omega_b.norm() < 1e-12);
     }
 
@@ -281,7 +373,12 @@ mod tests {
         let mut wc = c.world.clone();
         wc.surfaces.clear();
         let r = c.vehicle.rotor_radius_m();
-        let p = Plant::new(&c.vehicle, World::from_config(&wc), true, hover_state(r, 3270.0));
+        let p = Plant::new(
+            &c.vehicle,
+            World::from_config(&wc),
+            true,
+            hover_state(r, 3270.0),
+        );
         for l in p.env.lambda {
             assert!((l - 1.1).abs() < 1e-12);
         }
@@ -290,11 +387,22 @@ mod tests {
     }
 
     #[test]
+    fn shifted_sin_cos_matches_the_library_to_the_last_bits() {
+        for (a, d) in [(0.3, 0.006), (-1.0, -0.004), (0.0, 0.0099), (1.0, 0.05)] {
+            let (s, c) = shifted_sin_cos(f64::sin_cos(a), d);
+            assert!((s - (a + d).sin()).abs() < 4e-16 && (c - (a + d).cos()).abs() < 4e-16);
+        }
+    }
+
+    #[test]
     fn rates_and_ranges_are_limited() {
         let c = default_config().unwrap();
         let w = World::from_config(&c.world);
         let mut p = Plant::new(&c.vehicle, w, false, hover_state(5.0, 3270.0));
-        let cmd = ActuatorCommand { omega_sq_rate: [1e9; N], tilt_rate: [100.0; N] };
+        let cmd = ActuatorCommand {
+            omega_sq_rate: [1e9; N],
+            tilt_rate: [100.0; N],
+        };
         p.step(&cmd, 1e-3);
         assert!((p.state.omega_sq[0] - (3270.0 + 60000.0 * 1e-3)).abs() < 1e-9);
         assert!((p.state.alpha[0] - 6.0e-3).abs() < 1e-12);

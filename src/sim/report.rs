@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use super::scenario::{fill_energy_ratios, fly, Mission, RunSummary, Sample};
+use super::scenario::{Mission, RunSummary, Sample, fill_energy_ratios, fly};
 use crate::config::{Config, Setup};
 use crate::plot;
 
@@ -36,15 +36,21 @@ pub fn run_and_write(
         for &setup in setups {
             k += 1;
             let dir = out.join(&mission.name).join(setup.name());
-            fs::create_dir_all(&dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+            fs::create_dir_all(&dir)
+                .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
             let log_path = dir.join("flight.csv");
-            let file = fs::File::create(&log_path).map_err(|e| format!("cannot create {}: {e}", log_path.display()))?;
+            let file = fs::File::create(&log_path)
+                .map_err(|e| format!("cannot create {}: {e}", log_path.display()))?;
             let mut w = BufWriter::new(file);
             let wall = std::time::Instant::now();
             let result = fly(config, mission, setup, Some(&mut w))?;
             let wall = wall.elapsed().as_secs_f64();
             let fig = dir.join("flight.png");
-            plot::flight_figure(&fig, &format!("{}: {}", mission.name, setup), &result.samples)?;
+            plot::flight_figure(
+                &fig,
+                &format!("{}: {}", mission.name, setup),
+                &result.samples,
+            )?;
             let s = &result.summary;
             progress(&format!(
                 "[{k}/{total}] {}/{}: {:.1} s simulated in {:.2} s ({:.0}x real time), energy {:.3} J, \
@@ -56,16 +62,28 @@ pub fn run_and_write(
                 s.duration_s / wall.max(1e-9),
                 s.energy_j,
                 s.rms_position_error_m,
-                if s.reached_goal { "reached" } else { "NOT reached" }
+                if s.reached_goal {
+                    "reached"
+                } else {
+                    "NOT reached"
+                }
             ));
             runs.push(result.summary);
             samples.push((setup, result.samples));
         }
-        let refs: Vec<(Setup, &[Sample])> = samples.iter().map(|(s, v)| (*s, v.as_slice())).collect();
-        plot::energy_figure(&out.join(&mission.name).join("energy.png"), &format!("{}: energy", mission.name), &refs)?;
+        let refs: Vec<(Setup, &[Sample])> =
+            samples.iter().map(|(s, v)| (*s, v.as_slice())).collect();
+        plot::energy_figure(
+            &out.join(&mission.name).join("energy.png"),
+            &format!("{}: energy", mission.name),
+            &refs,
+        )?;
     }
     fill_energy_ratios(&mut runs);
-    let json = serde_json::to_string_pretty(&SummaryFile { tool: format!("tiltsim {}", env!("CARGO_PKG_VERSION")), runs: &runs })?;
+    let json = serde_json::to_string_pretty(&SummaryFile {
+        tool: format!("tiltsim {}", env!("CARGO_PKG_VERSION")),
+        runs: &runs,
+    })?;
     write(&out.join("summary.json"), &json)?;
     write(&out.join("summary.md"), &summary_markdown(&runs))?;
     Ok(runs)
@@ -83,13 +101,18 @@ pub fn summary_markdown(runs: &[RunSummary]) -> String {
          |---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in runs {
-        let alpha: Vec<String> = r.final_alpha_deg.iter().map(|a| format!("{a:+.2}")).collect();
+        let alpha: Vec<String> = r
+            .final_alpha_deg
+            .iter()
+            .map(|a| format!("{a:+.2}"))
+            .collect();
         s.push_str(&format!(
             "| {} | {} | {:.4} | {} | {:.4} | {:.4} | {:.3} | {} | {:.1} | {:.1} | {:.2} | {} |\n",
             r.flight,
             r.setup,
             r.energy_j,
-            r.energy_ratio_to_reference.map_or("-".into(), |x| format!("{x:.4}")),
+            r.energy_ratio_to_reference
+                .map_or("-".into(), |x| format!("{x:.4}")),
             r.rms_position_error_m,
             r.max_position_error_m,
             r.max_attitude_error_rad.to_degrees(),

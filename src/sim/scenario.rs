@@ -8,18 +8,27 @@ use toml::Table;
 
 use super::SimVehicle;
 use crate::config::reader::{Origins, Section};
-use crate::config::{read_world, Config, ConfigError, Setup, WorldConfig};
+use crate::config::{Config, ConfigError, Setup, WorldConfig, read_world};
 use crate::control::Pose;
 use crate::log::FlightLogWriter;
-use crate::model::{Vec3, N};
+use crate::model::{N, Vec3};
 use crate::time::SimTime;
 use crate::world::World;
 
 /// The three thesis flights, embedded so that `tiltsim scenario all` needs no files.
 pub const BUILTIN_MISSIONS: [(&str, &str); 3] = [
-    ("mission/flight1.toml", include_str!("../../mission/flight1.toml")),
-    ("mission/flight2.toml", include_str!("../../mission/flight2.toml")),
-    ("mission/flight3.toml", include_str!("../../mission/flight3.toml")),
+    (
+        "mission/flight1.toml",
+        include_str!("../../mission/flight1.toml"),
+    ),
+    (
+        "mission/flight2.toml",
+        include_str!("../../mission/flight2.toml"),
+    ),
+    (
+        "mission/flight3.toml",
+        include_str!("../../mission/flight3.toml"),
+    ),
 ];
 
 /// Goal tolerance for `reached_goal`: position (m) and speed (m/s) at the end of the run.
@@ -51,13 +60,17 @@ impl Mission {
 
     /// Parses a mission file; all problems are reported at once, naming `file`.
     pub fn parse(file: &str, text: &str) -> Result<Mission, ConfigError> {
-        let doc: Table = text.parse().map_err(|e: toml::de::Error| ConfigError::Syntax {
-            file: file.to_string(),
-            message: e.to_string(),
-        })?;
+        let doc: Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| ConfigError::Syntax {
+                file: file.to_string(),
+                message: e.to_string(),
+            })?;
         let origins = Origins::new(file);
         let mut issues = Vec::new();
-        let world = doc.contains_key("world").then(|| read_world(&doc, &origins, &mut issues));
+        let world = doc
+            .contains_key("world")
+            .then(|| read_world(&doc, &origins, &mut issues));
         let mut s = Section::root(&doc, "mission", &origins, &mut issues);
         let name = s.string("name");
         let description = s.string("description");
@@ -75,7 +88,10 @@ impl Mission {
             waypoints.push((Pose::level(Vec3::from(p), yaw), duration));
         }
         if waypoints.is_empty() {
-            s.problem("waypoint", "a mission needs at least one [[mission.waypoint]]");
+            s.problem(
+                "waypoint",
+                "a mission needs at least one [[mission.waypoint]]",
+            );
         }
         s.finish();
         for key in doc.keys() {
@@ -103,13 +119,19 @@ impl Mission {
 
     pub fn load(path: &Path) -> Result<Mission, ConfigError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io { file: file.clone(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+            file: file.clone(),
+            source,
+        })?;
         Mission::parse(&file, &text)
     }
 
     /// The embedded thesis flights.
     pub fn builtin() -> Result<Vec<Mission>, ConfigError> {
-        BUILTIN_MISSIONS.iter().map(|(f, t)| Mission::parse(f, t)).collect()
+        BUILTIN_MISSIONS
+            .iter()
+            .map(|(f, t)| Mission::parse(f, t))
+            .collect()
     }
 }
 
@@ -162,12 +184,19 @@ pub struct RunResult {
 
 /// Angle of the rotation between `r` and `r_d`, rad.
 pub fn rotation_angle(r: &crate::model::Mat3, r_d: &crate::model::Mat3) -> f64 {
-    (((r_d.transpose() * r).trace() - 1.0) / 2.0).clamp(-1.0, 1.0).acos()
+    (((r_d.transpose() * r).trace() - 1.0) / 2.0)
+        .clamp(-1.0, 1.0)
+        .acos()
 }
 
 /// Flies `mission` with `config` in `setup` as fast as possible. Writes a flight log to `log`
 /// when given. Deterministic: the same inputs give the same bytes.
-pub fn fly(config: &Config, mission: &Mission, setup: Setup, log: Option<&mut dyn Write>) -> Result<RunResult, Box<dyn std::error::Error + Send + Sync>> {
+pub fn fly(
+    config: &Config,
+    mission: &Mission,
+    setup: Setup,
+    log: Option<&mut dyn Write>,
+) -> Result<RunResult, Box<dyn std::error::Error + Send + Sync>> {
     let mut config = config.clone();
     config.controller.setup = setup;
     if let Some(w) = &mission.world {
@@ -175,7 +204,11 @@ pub fn fly(config: &Config, mission: &Mission, setup: Setup, log: Option<&mut dy
     }
     let mut vehicle = SimVehicle::hovering(&config, mission.start)?;
     let t0 = mission.hover_before_s;
-    vehicle.set_trajectory(crate::control::Trajectory::through(t0, mission.start, &mission.waypoints));
+    vehicle.set_trajectory(crate::control::Trajectory::through(
+        t0,
+        mission.start,
+        &mission.waypoints,
+    ));
     let world = World::from_config(&config.world);
     let log_every = config.sim.physics_rate_hz / config.sim.log_rate_hz;
     let dt_log = 1.0 / config.sim.log_rate_hz as f64;
@@ -183,8 +216,19 @@ pub fn fly(config: &Config, mission: &Mission, setup: Setup, log: Option<&mut dy
         Some(out) => Some(FlightLogWriter::new(
             out,
             &[
-                ("source", format!("tiltsim {} scenario {}/{}", env!("CARGO_PKG_VERSION"), mission.name, setup)),
-                ("vehicle", "config/vehicle.toml (embedded defaults unless overridden)".to_string()),
+                (
+                    "source",
+                    format!(
+                        "tiltsim {} scenario {}/{}",
+                        env!("CARGO_PKG_VERSION"),
+                        mission.name,
+                        setup
+                    ),
+                ),
+                (
+                    "vehicle",
+                    "config/vehicle.toml (embedded defaults unless overridden)".to_string(),
+                ),
                 ("seed", config.sim.seed.to_string()),
             ],
         )?),
@@ -207,7 +251,10 @@ pub fn fly(config: &Config, mission: &Mission, setup: Setup, log: Option<&mut dy
             let omega_sq = tel.rotor_speed_rad_s.map(|w| w * w);
             min_w = omega_sq.iter().copied().fold(min_w, f64::min);
             max_alpha = tel.alpha.iter().map(|a| a.abs()).fold(max_alpha, f64::max);
-            let over_surface = world.surfaces.iter().any(|s| s.contains_xy(tel.p_w.x, tel.p_w.y));
+            let over_surface = world
+                .surfaces
+                .iter()
+                .any(|s| s.contains_xy(tel.p_w.x, tel.p_w.y));
             if over_surface {
                 over += dt_log;
             }

@@ -5,8 +5,8 @@ use nalgebra::UnitQuaternion;
 use super::Telemetry;
 use crate::config::Config;
 use crate::control::{Controller, Pose, Trajectory};
-use crate::model::energy::{total_power, EnergyMeter};
-use crate::model::{Vec3, N};
+use crate::model::energy::{EnergyMeter, total_power};
+use crate::model::{N, Vec3};
 use crate::msg::{ActuatorCommand, Reference};
 use crate::physics::{Plant, PlantState};
 use crate::time::SimTime;
@@ -36,7 +36,9 @@ pub enum Phase {
 
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
-    #[error("this simulator flies hexarotors: vehicle.rotor_count must be {N}, got {0} (the identify tool accepts any n)")]
+    #[error(
+        "this simulator flies hexarotors: vehicle.rotor_count must be {N}, got {0} (the identify tool accepts any n)"
+    )]
     RotorCount(usize),
 }
 
@@ -65,9 +67,17 @@ impl SimVehicle {
         }
         let world = World::from_config(&config.world);
         let setup = config.controller.setup;
-        let plant = Plant::new(&config.vehicle, world.clone(), setup.plant_has_proximity(), initial);
+        let plant = Plant::new(
+            &config.vehicle,
+            world.clone(),
+            setup.plant_has_proximity(),
+            initial,
+        );
         let controller = Controller::new(&config.vehicle, &config.controller, world);
-        let pose = Pose { p: initial.p_w, r: *initial.q_wb.to_rotation_matrix().matrix() };
+        let pose = Pose {
+            p: initial.p_w,
+            r: *initial.q_wb.to_rotation_matrix().matrix(),
+        };
         let dt_ns = config.sim.dt_ns();
         Ok(SimVehicle {
             control_every: (config.sim.physics_rate_hz / config.sim.control_rate_hz.max(1)).max(1),
@@ -157,7 +167,11 @@ impl SimVehicle {
         let dt = self.dt_ns as f64 * 1e-9 * self.control_every as f64;
         let s = &self.plant.state;
         (
-            std::array::from_fn(|i| (s.omega_sq[i] + self.cmd.omega_sq_rate[i] * dt).max(0.0).sqrt()),
+            std::array::from_fn(|i| {
+                (s.omega_sq[i] + self.cmd.omega_sq_rate[i] * dt)
+                    .max(0.0)
+                    .sqrt()
+            }),
             std::array::from_fn(|i| s.alpha[i] + self.cmd.tilt_rate[i] * dt),
         )
     }
@@ -165,13 +179,20 @@ impl SimVehicle {
     /// The current pose of the vehicle (truth).
     pub fn pose(&self) -> Pose {
         let s = &self.plant.state;
-        Pose { p: s.p_w, r: *s.q_wb.to_rotation_matrix().matrix() }
+        Pose {
+            p: s.p_w,
+            r: *s.q_wb.to_rotation_matrix().matrix(),
+        }
     }
 
     /// Arms: the rotors spin at idle; the controller engages when the reference climbs.
     pub fn arm(&mut self) {
         if self.phase == Phase::Disarmed {
-            self.phase = if self.plant.state.landed { Phase::Idle } else { Phase::Flying };
+            self.phase = if self.plant.state.landed {
+                Phase::Idle
+            } else {
+                Phase::Flying
+            };
         }
     }
 
@@ -242,7 +263,12 @@ impl SimVehicle {
         let before = self.plant.state.omega_sq;
         let dt = self.dt_ns as f64 * 1e-9;
         self.plant.step(&self.cmd, dt);
-        self.energy.add_step(self.plant.geom.c_tau, &before, &self.plant.state.omega_sq, dt);
+        self.energy.add_step(
+            self.plant.geom.c_tau,
+            &before,
+            &self.plant.state.omega_sq,
+            dt,
+        );
         self.tick += 1;
         self.time = self.time + self.dt_ns;
         if !self.state_is_finite() {
@@ -252,9 +278,16 @@ impl SimVehicle {
 
     fn state_is_finite(&self) -> bool {
         let s = &self.plant.state;
-        s.p_w.iter().chain(s.v_w.iter()).chain(s.omega_b.iter()).all(|x| x.is_finite())
+        s.p_w
+            .iter()
+            .chain(s.v_w.iter())
+            .chain(s.omega_b.iter())
+            .all(|x| x.is_finite())
             && s.q_wb.coords.iter().all(|x| x.is_finite())
-            && s.omega_sq.iter().chain(s.alpha.iter()).all(|x| x.is_finite())
+            && s.omega_sq
+                .iter()
+                .chain(s.alpha.iter())
+                .all(|x| x.is_finite())
     }
 
     /// Steps until sim time reaches `t`.

@@ -363,7 +363,7 @@ fn read_vehicle(doc: &Table, origins: &Origins, issues: &mut Vec<ConfigIssue>) -
             tilt_max_rad: l.f64("tilt_max_rad"),
             tilt_rate_max_rad_s: l.positive("tilt_rate_max_rad_s"),
         };
-        if !(limits.tilt_min_rad < limits.tilt_max_rad) {
+        if limits.tilt_min_rad >= limits.tilt_max_rad {
             l.problem("tilt_min_rad", "must be less than tilt_max_rad");
         }
         if limits.tilt_min_rad > 0.0 || limits.tilt_max_rad < 0.0 {
@@ -384,7 +384,7 @@ fn read_vehicle(doc: &Table, origins: &Origins, issues: &mut Vec<ConfigIssue>) -
             full_influence_height_m: p.positive("full_influence_height_m"),
             cutoff_height_m: p.positive("cutoff_height_m"),
         };
-        if !(proximity.full_influence_height_m < proximity.cutoff_height_m) {
+        if proximity.full_influence_height_m >= proximity.cutoff_height_m {
             p.problem(
                 "cutoff_height_m",
                 "must be greater than full_influence_height_m",

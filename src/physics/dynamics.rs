@@ -34,21 +34,31 @@ pub struct Derivative {
     pub alpha_dot: Rotors,
 }
 
+/// Mass properties of the rigid body.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RigidBody {
+    /// m, kg.
+    pub mass: f64,
+    /// g, m/s^2.
+    pub gravity: f64,
+    /// J in B, kg m^2, and its inverse.
+    pub inertia: Mat3,
+    pub inertia_inv: Mat3,
+}
+
 /// (2.3) m p_ddot = -m g e3 + R f_b; J omega_dot = -omega x J omega + tau_b; q_dot = q (0, omega)/2.
+/// Returns (v_dot, q_dot, omega_dot) for the body wrench (f_b, tau_b).
 pub fn rigid_body_derivative(
     s: &PlantState,
     r_wb: &Mat3,
     force_b: &Vec3,
     torque_b: &Vec3,
-    mass: f64,
-    gravity: f64,
-    inertia: &Mat3,
-    inertia_inv: &Mat3,
+    body: &RigidBody,
 ) -> (Vec3, Quaternion<f64>, Vec3) {
-    let v_dot = r_wb * force_b / mass - Vec3::new(0.0, 0.0, gravity);
+    let v_dot = r_wb * force_b / body.mass - Vec3::new(0.0, 0.0, body.gravity);
     let w = s.omega_b;
     let q_dot = s.q_wb.quaternion() * Quaternion::new(0.0, w.x, w.y, w.z) * 0.5;
-    let omega_dot = inertia_inv * (torque_b - w.cross(&(inertia * w)));
+    let omega_dot = body.inertia_inv * (torque_b - w.cross(&(body.inertia * w)));
     (v_dot, q_dot, omega_dot)
 }
 

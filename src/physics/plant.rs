@@ -1,7 +1,9 @@
 //! The plant: state, actuator limits, proximity per rotor, RK4 step and contact.
 
 use super::contact;
-use super::dynamics::{Derivative, PlantState, advance, rigid_body_derivative, rk4_combine};
+use super::dynamics::{
+    Derivative, PlantState, RigidBody, advance, rigid_body_derivative, rk4_combine,
+};
 use crate::config::{LimitsConfig, VehicleConfig};
 use crate::model::proximity::ProximityLaw;
 use crate::model::{Geometry, Mat3, N, Rotors, Vec3};
@@ -90,7 +92,7 @@ pub struct Plant {
     /// Whether the proximity effect acts (off in the `reference` setup).
     pub proximity: bool,
     pub gear_height: f64,
-    inertia_inv: Mat3,
+    body: RigidBody,
     pub state: PlantState,
     /// Derivative at the end of the last step (accelerometer, angular acceleration).
     pub last_derivative: Derivative,
@@ -110,6 +112,12 @@ impl Plant {
             omega_sq_dot: [0.0; N],
             alpha_dot: [0.0; N],
         };
+        let body = RigidBody {
+            mass: geom.mass_kg,
+            gravity: geom.gravity,
+            inertia: geom.inertia,
+            inertia_inv,
+        };
         let mut plant = Plant {
             geom,
             law,
@@ -117,7 +125,7 @@ impl Plant {
             limits: PlantLimits::from_config(&v.limits),
             proximity,
             gear_height: v.landing_gear_height_m,
-            inertia_inv,
+            body,
             state: initial,
             last_derivative: zero,
             env: RotorEnvironment {
@@ -193,16 +201,7 @@ impl Plant {
         let (f_b, tau_b) = self
             .geom
             .body_wrench_from_axes(&omega_sq, |i| axes[i], &lambda);
-        let (v_dot, q_dot, omega_dot) = rigid_body_derivative(
-            s,
-            &r_wb,
-            &f_b,
-            &tau_b,
-            self.geom.mass_kg,
-            self.geom.gravity,
-            &self.geom.inertia,
-            &self.inertia_inv,
-        );
+        let (v_dot, q_dot, omega_dot) = rigid_body_derivative(s, &r_wb, &f_b, &tau_b, &self.body);
         let d = Derivative {
             p_dot: s.v_w,
             v_dot,

@@ -301,12 +301,13 @@ impl SimVehicle {
         let s = &self.plant.state;
         let d = &self.plant.last_derivative;
         let env = &self.plant.env;
-        let mut rotor_surface = [None; N];
-        for i in 0..N {
+        let rotor_surface = std::array::from_fn(|i| {
             if env.lambda[i] > 1.0 {
-                rotor_surface[i] = env.below[i].surface;
+                env.below[i].surface
+            } else {
+                None
             }
-        }
+        });
         Telemetry {
             time: self.time,
             phase: self.phase,

@@ -1,0 +1,143 @@
+//! The `tiltsim` binary on tiny inputs: errors a person can act on, and the files it promises.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn tiltsim() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_tiltsim"))
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("tiltsim-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn a_bad_config_file_names_file_key_and_reason_for_every_problem() {
+    let dir = temp_dir("badcfg");
+    let file = dir.join("bad.toml");
+    std::fs::write(
+        &file,
+        "[vehicle]\nmass_kg = 0\narm_lenght_m = 0.4\n[sim]\nlog_rate_hz = 7\n",
+    )
+    .unwrap();
+    let out = tiltsim()
+        .args([
+            "--config",
+            file.to_str().unwrap(),
+            "bench",
+            "--seconds",
+            "0.01",
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    let f = file.display().to_string();
+    assert!(
+        err.contains(&format!("{f}: vehicle.mass_kg: must be > 0")),
+        "{err}"
+    );
+    assert!(
+        err.contains(&format!("{f}: vehicle.arm_lenght_m: unknown key")),
+        "{err}"
+    );
+    assert!(
+        err.contains(&format!(
+            "{f}: sim.log_rate_hz: must be > 0 and divide physics_rate_hz"
+        )),
+        "{err}"
+    );
+    assert!(err.contains("3 problem(s)"), "{err}");
+}
+
+#[test]
+fn a_missing_config_file_is_a_clear_error() {
+    let out = tiltsim()
+        .args(["--config", "/nonexistent/x.toml", "bench"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read /nonexistent/x.toml"));
+}
+
+#[test]
+fn bench_json_has_the_promised_keys() {
+    let out = tiltsim()
+        .args(["bench", "--json", "--seconds", "0.2", "--fleet", "3"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in ["ns_per_step", "realtime_factor_1", "realtime_factor_100"] {
+        assert!(v[key].as_f64().is_some_and(|x| x > 0.0), "{key} in {v}");
+    }
+}
+
+#[test]
+fn scenario_writes_logs_figures_and_summaries() {
+    let dir = temp_dir("scenario");
+    let out = tiltsim()
+        .args([
+            "scenario",
+            "flight3",
+            "--setup",
+            "reference",
+            "--setup",
+            "extended-control",
+            "--out",
+            dir.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("[1/2] flight3/reference") && err.contains("[2/2] flight3/extended-control"),
+        "progress lines: {err}"
+    );
+    for f in [
+        "flight3/reference/flight.csv",
+        "flight3/reference/flight.png",
+        "flight3/extended-control/flight.png",
+        "flight3/energy.png",
+        "summary.md",
+        "summary.json",
+    ] {
+        let p = dir.join(f);
+        assert!(
+            p.metadata().is_ok_and(|m| m.len() > 200),
+            "{} missing or empty",
+            p.display()
+        );
+    }
+    let png = std::fs::read(dir.join("flight3/energy.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let runs = summary["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 2);
+    assert_eq!(runs[1]["flight"], "flight3");
+    assert_eq!(runs[1]["setup"], "extended-control");
+    assert_eq!(runs[1]["final_alpha_rad"].as_array().unwrap().len(), 6);
+    assert!(runs[1]["energy_ratio_to_reference"].as_f64().unwrap() < 1.0);
+    assert_eq!(runs[1]["reached_goal"], true);
+}
+
+#[test]
+fn an_unknown_flight_or_setup_is_refused() {
+    let out = tiltsim().args(["scenario", "flight9"]).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown flight \"flight9\""));
+    let out = tiltsim()
+        .args(["scenario", "flight1", "--setup", "fast"])
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown setup \"fast\""));
+}

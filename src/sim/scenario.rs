@@ -13,7 +13,6 @@ use crate::control::Pose;
 use crate::log::FlightLogWriter;
 use crate::model::{N, Vec3};
 use crate::time::SimTime;
-use crate::world::World;
 
 /// The three thesis flights, embedded so that `tiltsim scenario all` needs no files.
 pub const BUILTIN_MISSIONS: [(&str, &str); 3] = [
@@ -146,7 +145,7 @@ pub struct Sample {
     pub omega_sq: [f64; N],
     pub alpha: [f64; N],
     pub energy_j: f64,
-    /// The CoM is above a surface footprint.
+    /// At least one rotor is within a surface's influence.
     pub over_surface: bool,
 }
 
@@ -169,6 +168,7 @@ pub struct RunSummary {
     /// The smallest Omega_i seen, (rad/s)^2.
     pub min_omega_sq: f64,
     pub max_abs_alpha_rad: f64,
+    /// Time during which at least one rotor is within a surface's influence, s.
     pub time_over_surface_s: f64,
     pub final_position_m: [f64; 3],
     pub reached_goal: bool,
@@ -209,7 +209,6 @@ pub fn fly(
         mission.start,
         &mission.waypoints,
     ));
-    let world = World::from_config(&config.world);
     let log_every = config.sim.physics_rate_hz / config.sim.log_rate_hz;
     let dt_log = 1.0 / config.sim.log_rate_hz as f64;
     let mut writer = match log {
@@ -251,10 +250,7 @@ pub fn fly(
             let omega_sq = tel.rotor_speed_rad_s.map(|w| w * w);
             min_w = omega_sq.iter().copied().fold(min_w, f64::min);
             max_alpha = tel.alpha.iter().map(|a| a.abs()).fold(max_alpha, f64::max);
-            let over_surface = world
-                .surfaces
-                .iter()
-                .any(|s| s.contains_xy(tel.p_w.x, tel.p_w.y));
+            let over_surface = tel.rotor_surface.iter().any(Option::is_some);
             if over_surface {
                 over += dt_log;
             }

@@ -31,7 +31,8 @@ pub struct Telemetry {
     pub lambda: Rotors,
     /// Height of each rotor centre above the surface below it, m.
     pub rotor_height_m: Rotors,
-    /// Index of the surface below each rotor that gives it a proximity effect, if any.
+    /// Index of the surface (not the ground) whose influence each rotor is in: the disk overlaps
+    /// it and the rotor is below the cutoff height. Geometric, so the same in every setup.
     pub rotor_surface: [Option<usize>; crate::model::N],
     /// Vertical distance from the CoM to the surface or ground below, m.
     pub distance_below_m: f64,

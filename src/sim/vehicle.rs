@@ -301,13 +301,9 @@ impl SimVehicle {
         let s = &self.plant.state;
         let d = &self.plant.last_derivative;
         let env = &self.plant.env;
-        let rotor_surface = std::array::from_fn(|i| {
-            if env.lambda[i] > 1.0 {
-                env.below[i].surface
-            } else {
-                None
-            }
-        });
+        let cutoff = self.plant.law.cutoff_height_m;
+        let rotor_surface =
+            std::array::from_fn(|i| env.below[i].surface.filter(|_| env.height[i] < cutoff));
         Telemetry {
             time: self.time,
             phase: self.phase,

@@ -220,27 +220,38 @@ pub fn energy_figure(
         .find(|(s, _)| *s == Setup::ExtendedControl)
         .map(|(_, smp)| surface_spans(smp))
         .unwrap_or_default();
-    let panel = Panel {
+    let reference: &[Sample] = runs.iter().find(|(s, _)| *s == Setup::Reference).map_or(&[], |(_, smp)| smp);
+    let cumulative = Panel {
         title: "energy E(t) / E_reference(end)",
         y_label: "1",
         series: runs
             .iter()
+            .map(|(setup, smp)| (setup.name().to_string(), smp.iter().map(|s| (s.t, s.energy_j / reference_end)).collect()))
+            .collect(),
+    };
+    // The same samples at the same times (one log rate), so the ratio pairs them by index.
+    let relative = Panel {
+        title: "energy relative to the reference at the same time, E(t) / E_reference(t)",
+        y_label: "1",
+        series: runs
+            .iter()
             .map(|(setup, smp)| {
-                (
-                    setup.name().to_string(),
-                    smp.iter()
-                        .map(|s| (s.t, s.energy_j / reference_end))
-                        .collect(),
-                )
+                let pts = smp
+                    .iter()
+                    .zip(reference)
+                    .filter(|(_, r)| r.energy_j > 0.0)
+                    .map(|(s, r)| (s.t, s.energy_j / r.energy_j))
+                    .collect();
+                (setup.name().to_string(), pts)
             })
             .collect(),
     };
-    let root = BitMapBackend::new(path, (1000, 450)).into_drawing_area();
+    let root = BitMapBackend::new(path, (1000, 800)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(format!("{e:?}")))?;
-    let root = root
-        .titled(title, ("sans-serif", 22))
-        .map_err(|e| err(format!("{e:?}")))?;
-    draw_panel(&root, &panel, t_end, &spans).map_err(err)?;
+    let root = root.titled(title, ("sans-serif", 22)).map_err(|e| err(format!("{e:?}")))?;
+    for (area, panel) in root.split_evenly((2, 1)).iter().zip([cumulative, relative].iter()) {
+        draw_panel(area, panel, t_end, &spans).map_err(err)?;
+    }
     root.present().map_err(|e| err(format!("{e:?}")))?;
     Ok(())
 }

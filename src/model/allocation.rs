@@ -276,6 +276,32 @@ mod tests {
     }
 
     #[test]
+    fn raw_units_make_vertical_jerk_by_tilting_normalised_units_by_spinning() {
+        // Why solve_allocation normalises: near level tilts, the raw minimum-norm solution of a
+        // 1 m/s^3 vertical jerk opens the tilts (cheap in rad/s) instead of raising Omega, with a
+        // tilt rate that grows as the tilts shrink; in normalised units Omega_dot does the work.
+        let g = thesis();
+        let inv = g.inertia.try_inverse().unwrap();
+        let rhs = Vec6::new(0.0, 0.0, 1.0, 0.0, 0.0, 0.0);
+        let tilt_rate = |alpha: f64, scale: f64| {
+            let rotors = RotorInputs {
+                alpha: [alpha, -alpha, alpha, -alpha, alpha, -alpha],
+                omega_sq: [3270.0; 6],
+                lambda: [1.0; 6],
+                dlambda_dalpha: [0.0; 6],
+            };
+            let a = jerk_matrix(&g, &Mat3::identity(), &inv, &rotors);
+            let u = solve_allocation(&a, &rhs, &Vec12::zeros(), scale, 0.0).unwrap();
+            u.rows(N, N).norm()
+        };
+        // raw: ~1/sin(alpha) growth (0.05 -> 0.005 rad gives ~10x)
+        let (raw_big, raw_small) = (tilt_rate(0.05, 1.0), tilt_rate(0.005, 1.0));
+        assert!(raw_small > 5.0 * raw_big && raw_small > 1.0, "raw tilt rates {raw_big} {raw_small}");
+        // normalised: tilts barely move
+        assert!(tilt_rate(0.005, 3270.0) < 1e-3 * raw_small, "{}", tilt_rate(0.005, 3270.0));
+    }
+
+    #[test]
     fn pseudo_inverse_fails_cleanly_on_a_zero_matrix() {
         let err = pseudo_inverse(&JerkMatrix::zeros(), 0.0).unwrap_err();
         assert!(matches!(err, AllocError::RankDeficient { .. }));

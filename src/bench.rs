@@ -32,7 +32,7 @@ fn bench_vehicle(config: &Config, offset: f64) -> Result<SimVehicle, crate::sim:
     let start = Pose::level(Vec3::new(0.5 + offset * 1e-3, 0.0, 1.0), 0.0);
     let mut v = SimVehicle::hovering(config, start)?;
     let goal = Pose::level(Vec3::new(4.0, 0.0, 0.95), 0.0);
-    v.set_trajectory(Trajectory::through(0.5, start, &[(goal, 4.0)]));
+    v.set_trajectory(Trajectory::through(0.5, start, &[(goal, 4.0)]))?;
     Ok(v)
 }
 

@@ -12,6 +12,26 @@
 //!   (rad/s)^2; rotor speeds w are in rad/s; tilts alpha in rad.
 //! * Time is [`time::SimTime`], integer nanoseconds. Nothing in the core reads the wall clock.
 //!
+//! ## Using the library
+//! ```
+//! use tiltsim::config::default_config;
+//! use tiltsim::control::{Pose, Trajectory};
+//! use tiltsim::model::Vec3;
+//! use tiltsim::sim::SimVehicle;
+//! use tiltsim::time::SimTime;
+//!
+//! let config = default_config().unwrap();
+//! let start = Pose::level(Vec3::new(0.0, 0.0, 2.0), 0.0);
+//! let mut vehicle = SimVehicle::hovering(&config, start).unwrap();
+//! // a 1 m rest-to-rest move along x starting at t = 0.5 s, lasting 3 s
+//! let goal = Pose::level(Vec3::new(1.0, 0.0, 2.0), 0.0);
+//! vehicle.set_trajectory(Trajectory::through(0.5, start, &[(goal, 3.0)])).unwrap();
+//! vehicle.run_until(SimTime::from_secs_f64(5.0));
+//! let t = vehicle.telemetry();
+//! assert!((t.p_w - goal.p).norm() < 0.01);
+//! assert!(t.energy_j > 0.0);
+//! ```
+//!
 //! ## Data flow
 //! `config` -> `model` (pure equations) -> `physics` (truth) and `control` (the thesis controller,
 //! which sees only `msg::StateEstimate`) -> `sim` (lockstep loop, telemetry) -> `log`, `plot`.

@@ -220,13 +220,23 @@ pub fn energy_figure(
         .find(|(s, _)| *s == Setup::ExtendedControl)
         .map(|(_, smp)| surface_spans(smp))
         .unwrap_or_default();
-    let reference: &[Sample] = runs.iter().find(|(s, _)| *s == Setup::Reference).map_or(&[], |(_, smp)| smp);
+    let reference: &[Sample] = runs
+        .iter()
+        .find(|(s, _)| *s == Setup::Reference)
+        .map_or(&[], |(_, smp)| smp);
     let cumulative = Panel {
         title: "energy E(t) / E_reference(end)",
         y_label: "1",
         series: runs
             .iter()
-            .map(|(setup, smp)| (setup.name().to_string(), smp.iter().map(|s| (s.t, s.energy_j / reference_end)).collect()))
+            .map(|(setup, smp)| {
+                (
+                    setup.name().to_string(),
+                    smp.iter()
+                        .map(|s| (s.t, s.energy_j / reference_end))
+                        .collect(),
+                )
+            })
             .collect(),
     };
     // The same samples at the same times (one log rate), so the ratio pairs them by index.
@@ -248,8 +258,14 @@ pub fn energy_figure(
     };
     let root = BitMapBackend::new(path, (1000, 800)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(format!("{e:?}")))?;
-    let root = root.titled(title, ("sans-serif", 22)).map_err(|e| err(format!("{e:?}")))?;
-    for (area, panel) in root.split_evenly((2, 1)).iter().zip([cumulative, relative].iter()) {
+    let root = root
+        .titled(title, ("sans-serif", 22))
+        .map_err(|e| err(format!("{e:?}")))?;
+    for (area, panel) in root
+        .split_evenly((2, 1))
+        .iter()
+        .zip([cumulative, relative].iter())
+    {
         draw_panel(area, panel, t_end, &spans).map_err(err)?;
     }
     root.present().map_err(|e| err(format!("{e:?}")))?;

@@ -134,6 +134,26 @@ impl Trajectory {
         }
     }
 
+    /// Checks that every time and pose is finite and every duration non-negative.
+    pub fn validate(&self) -> Result<(), &'static str> {
+        let pose_ok = |p: &Pose| p.p.iter().chain(p.r.iter()).all(|x| x.is_finite());
+        if !pose_ok(&self.hold) {
+            return Err("a pose is not finite");
+        }
+        for s in &self.segments {
+            if !(s.t0.is_finite() && s.duration.is_finite()) {
+                return Err("a time is not finite");
+            }
+            if s.duration < 0.0 {
+                return Err("a duration is negative");
+            }
+            if !pose_ok(&s.from) || !pose_ok(&s.to) {
+                return Err("a pose is not finite");
+            }
+        }
+        Ok(())
+    }
+
     pub fn segments(&self) -> &[Segment] {
         &self.segments
     }

@@ -296,9 +296,16 @@ mod tests {
         };
         // raw: ~1/sin(alpha) growth (0.05 -> 0.005 rad gives ~10x)
         let (raw_big, raw_small) = (tilt_rate(0.05, 1.0), tilt_rate(0.005, 1.0));
-        assert!(raw_small > 5.0 * raw_big && raw_small > 1.0, "raw tilt rates {raw_big} {raw_small}");
+        assert!(
+            raw_small > 5.0 * raw_big && raw_small > 1.0,
+            "raw tilt rates {raw_big} {raw_small}"
+        );
         // normalised: tilts barely move
-        assert!(tilt_rate(0.005, 3270.0) < 1e-3 * raw_small, "{}", tilt_rate(0.005, 3270.0));
+        assert!(
+            tilt_rate(0.005, 3270.0) < 1e-3 * raw_small,
+            "{}",
+            tilt_rate(0.005, 3270.0)
+        );
     }
 
     #[test]

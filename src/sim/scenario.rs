@@ -208,7 +208,7 @@ pub fn fly(
         t0,
         mission.start,
         &mission.waypoints,
-    ));
+    ))?;
     let log_every = config.sim.physics_rate_hz / config.sim.log_rate_hz;
     let dt_log = 1.0 / config.sim.log_rate_hz as f64;
     let mut writer = match log {

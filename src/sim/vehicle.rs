@@ -40,6 +40,8 @@ pub enum SimError {
         "this simulator flies hexarotors: vehicle.rotor_count must be {N}, got {0} (the identify tool accepts any n)"
     )]
     RotorCount(usize),
+    #[error("trajectory rejected: {0}")]
+    InvalidTrajectory(&'static str),
 }
 
 /// A vehicle in its world, advanced one physics tick at a time.
@@ -112,6 +114,12 @@ impl SimVehicle {
         Self::build(config, initial, Phase::Flying)
     }
 
+    /// A vehicle in an arbitrary initial plant state with the controller engaged (for tests and
+    /// studies of off-nominal starts, e.g. a rotor near standstill).
+    pub fn flying_from(config: &Config, initial: PlantState) -> Result<SimVehicle, SimError> {
+        Self::build(config, initial, Phase::Flying)
+    }
+
     /// A disarmed vehicle standing on whatever is below (x, y), heading `yaw` rad.
     pub fn on_ground(config: &Config, x: f64, y: f64, yaw: f64) -> Result<SimVehicle, SimError> {
         let world = World::from_config(&config.world);
@@ -156,9 +164,12 @@ impl SimVehicle {
         &self.plant.world
     }
 
-    /// Replaces the trajectory. Times are sim time in seconds.
-    pub fn set_trajectory(&mut self, trajectory: Trajectory) {
+    /// Replaces the trajectory (times are sim time in seconds). A trajectory with a non-finite
+    /// pose or time, or a negative duration, is refused and the current one kept.
+    pub fn set_trajectory(&mut self, trajectory: Trajectory) -> Result<(), SimError> {
+        trajectory.validate().map_err(SimError::InvalidTrajectory)?;
         self.trajectory = trajectory;
+        Ok(())
     }
 
     /// The rotor speeds (rad/s) and tilts (rad) the last command asks for one control period
@@ -242,6 +253,18 @@ impl SimVehicle {
             Phase::Flying => {
                 let est = self.plant.estimate();
                 self.cmd = self.controller.step(&est, &self.reference);
+                let finite = self
+                    .cmd
+                    .omega_sq_rate
+                    .iter()
+                    .chain(&self.cmd.tilt_rate)
+                    .all(|x| x.is_finite());
+                if !finite {
+                    tracing::error!(t = %self.time, "controller output is not finite; stopping the rotors");
+                    self.phase = Phase::Fault;
+                    self.cmd = self.open_loop_towards(0.0, 0.05);
+                    return;
+                }
                 if est.landed && !self.reference_climbs() {
                     let since = *self.ground_since.get_or_insert(self.time);
                     if self.time.saturating_sub(since).as_secs_f64() >= SETTLE_ON_GROUND_S {

@@ -1,0 +1,67 @@
+//! Off-nominal starts: rank loss of the allocation and non-finite input never give NaN or a panic.
+
+mod common;
+
+use common::thesis_config;
+use nalgebra::UnitQuaternion;
+use tiltsim::control::{Pose, Trajectory};
+use tiltsim::model::Vec3;
+use tiltsim::physics::PlantState;
+use tiltsim::sim::{Phase, SimVehicle};
+use tiltsim::time::SimTime;
+
+fn state(omega_sq: [f64; 6]) -> PlantState {
+    PlantState {
+        p_w: Vec3::new(0.0, 0.0, 10.0),
+        v_w: Vec3::zeros(),
+        q_wb: UnitQuaternion::identity(),
+        omega_b: Vec3::zeros(),
+        omega_sq,
+        alpha: [0.0; 6],
+        landed: false,
+    }
+}
+
+#[test]
+fn a_rotor_near_standstill_is_spun_back_up_and_the_vehicle_recovers() {
+    // Rotor 1 at Omega = 4 < Omega_min = 9: its tilt column of A vanishes (rank loss). The
+    // barrier of eq. 4.15 drives it back up; the vehicle must recover without NaN.
+    let config = thesis_config();
+    let mut v = SimVehicle::flying_from(
+        &config,
+        state([4.0, 3270.0, 3270.0, 3270.0, 3270.0, 3270.0]),
+    )
+    .unwrap();
+    let hold = Pose::level(Vec3::new(0.0, 0.0, 10.0), 0.0);
+    v.set_trajectory(Trajectory::hold(hold)).unwrap();
+    v.run_until(SimTime::from_secs_f64(15.0));
+    let t = v.telemetry();
+    assert_eq!(v.phase(), Phase::Flying);
+    assert!(
+        t.rotor_speed_rad_s
+            .iter()
+            .all(|w| w.is_finite() && w * w > 9.0),
+        "{:?}",
+        t.rotor_speed_rad_s
+    );
+    assert!((t.p_w - hold.p).norm() < 0.05, "recovered to {:?}", t.p_w);
+}
+
+#[test]
+fn a_non_finite_trajectory_is_refused_and_the_vehicle_keeps_holding() {
+    let config = thesis_config();
+    let start = Pose::level(Vec3::new(0.0, 0.0, 5.0), 0.0);
+    let mut v = SimVehicle::hovering(&config, start).unwrap();
+    let bad = Pose::level(Vec3::new(f64::NAN, 0.0, 5.0), 0.0);
+    let err = v
+        .set_trajectory(Trajectory::through(0.0, start, &[(bad, 1.0)]))
+        .unwrap_err();
+    assert!(err.to_string().contains("not finite"), "{err}");
+    let err = v
+        .set_trajectory(Trajectory::through(0.0, start, &[(start, -1.0)]))
+        .unwrap_err();
+    assert!(err.to_string().contains("negative"), "{err}");
+    v.run_until(SimTime::from_secs_f64(1.0));
+    assert_eq!(v.phase(), Phase::Flying);
+    assert!((v.telemetry().p_w - start.p).norm() < 1e-9);
+}

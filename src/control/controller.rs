@@ -3,14 +3,16 @@
 //! the allocation (eq. 5.1-5.2) and the distance-dependent resting speed (eq. 5.7-5.10).
 
 use crate::config::{AccelerationFeedback, ControllerConfig, VehicleConfig};
-use crate::model::allocation::{
-    RotorInputs, Vec6, Vec12, jerk_drift, jerk_matrix, solve_allocation,
-};
+use crate::model::allocation::{RotorInputs, Vec6, jerk_drift, jerk_matrix, solve_allocation};
 use crate::model::cost::{CostParams, total_cost};
 use crate::model::proximity::{ProximityLaw, omega_rest_near_surface};
 use crate::model::{Geometry, Mat3, N, Rotors, Vec3};
 use crate::msg::{ActuatorCommand, Reference, StateEstimate};
 use crate::world::World;
+
+use super::feedback::{
+    ErrorGains, angular_jerk_reference, null_space_gradient, position_jerk_reference,
+};
 
 /// What the controller computed in its last step, for logs, telemetry and tests.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -38,6 +40,9 @@ pub struct Controller {
     law: ProximityLaw,
     map: World,
     gains: ControllerConfig,
+    /// K_p1..K_p3 and K_w1..K_w3 of eq. 4.11 and 4.13.
+    position_gains: ErrorGains,
+    attitude_gains: ErrorGains,
     aware: bool,
     inertia_inv: Mat3,
     omega_min_sq: f64,
@@ -63,6 +68,8 @@ impl Controller {
             map,
             aware: gains.setup.controller_has_proximity(),
             gains: gains.clone(),
+            position_gains: ErrorGains::position(gains),
+            attitude_gains: ErrorGains::attitude(gains),
             inertia_inv,
             omega_min_sq: gains.omega_min_rad_s.powi(2),
             omega_scale: omega_rest,
@@ -88,6 +95,8 @@ impl Controller {
         let setup = self.gains.setup;
         self.gains = gains.clone();
         self.gains.setup = setup;
+        self.position_gains = ErrorGains::position(gains);
+        self.attitude_gains = ErrorGains::attitude(gains);
         self.omega_min_sq = gains.omega_min_rad_s.powi(2);
     }
 
@@ -130,22 +139,15 @@ impl Controller {
             AccelerationFeedback::Measured => (est.a_w, est.omega_dot_b),
         };
         let g = &self.gains;
-        let diag3 = |k: [f64; 3], v: Vec3| Vec3::new(k[0] * v.x, k[1] * v.y, k[2] * v.z);
-
-        // (4.11) p_dddot_r = p_dddot_d + K_p1 (p_ddot_d - p_ddot) + K_p2 (p_dot_d - p_dot) + K_p3 (p_d - p)
-        let e_p = reference.p - est.p_w;
-        let jerk_lin = reference.j
-            + diag3(g.k_p1, reference.a - acc_w)
-            + diag3(g.k_p2, reference.v - est.v_w)
-            + diag3(g.k_p3, e_p);
-
-        // (4.12)-(4.13) on SO(3); omega_d and its derivatives are mapped into the body frame.
-        let e_r = attitude_error(&est.r_wb, &reference.r);
-        let r_bd = est.r_wb.transpose() * reference.r;
-        let jerk_ang = r_bd * reference.omega_ddot
-            + diag3(g.k_w1, r_bd * reference.omega_dot - omega_dot_b)
-            + diag3(g.k_w2, r_bd * reference.omega - est.omega_b)
-            + diag3(g.k_w3, e_r);
+        let jerk_lin =
+            position_jerk_reference(reference, &est.p_w, &est.v_w, &acc_w, &self.position_gains);
+        let jerk_ang = angular_jerk_reference(
+            reference,
+            &est.r_wb,
+            &est.omega_b,
+            &omega_dot_b,
+            &self.attitude_gains,
+        );
         let v = Vec6::new(
             jerk_lin.x, jerk_lin.y, jerk_lin.z, jerk_ang.x, jerk_ang.y, jerk_ang.z,
         );
@@ -167,10 +169,7 @@ impl Controller {
             omega_min: self.omega_min_sq,
             omega_rest: omega_rest[i],
         });
-        let mut z = Vec12::zeros();
-        for i in 0..N {
-            z[i] = -g.k_h_step * costs[i].dh(omega_sq[i]);
-        }
+        let z = null_space_gradient(&costs, &omega_sq, g.k_h_step);
 
         // (4.9) [Omega_dot; omega_alpha] = A^+ (v - b) + (I - A^+ A) z, in normalised actuator units
         let (u, ok) = match solve_allocation(&a, &(v - b), &z, self.omega_scale, g.damping) {
@@ -183,8 +182,8 @@ impl Controller {
             omega_rest,
             lambda_model: lambda,
             cost: total_cost(&costs, &omega_sq),
-            position_error: e_p,
-            attitude_error: e_r,
+            position_error: reference.p - est.p_w,
+            attitude_error: attitude_error(&est.r_wb, &reference.r),
             allocation_ok: ok,
             jerk_reference: v,
         };

@@ -3,6 +3,7 @@
 //! It sees a [`crate::msg::StateEstimate`] and the nominal model, never the plant.
 
 mod controller;
+pub mod feedback;
 pub mod trajectory;
 
 pub use controller::{Controller, ControllerDiagnostics, attitude_error};

@@ -5,6 +5,9 @@
 //! Unknown keys, wrong types and invalid values are all reported at once, each naming the file,
 //! the dotted key and the reason.
 
+pub mod effects;
+pub mod model;
+pub mod plant;
 pub(crate) mod reader;
 
 use std::fmt;
@@ -13,10 +16,19 @@ use std::path::Path;
 use reader::{Origins, Section, overlay};
 use toml::Table;
 
+pub use effects::{
+    AeroTermsConfig, BatteryConfig, CeilingConfig, EffectsConfig, GroundEffectLaw, ImuConfig,
+    TiltServoConfig,
+};
+pub use model::{ModelConfig, apply_model_file, apply_model_source};
+pub use plant::{GustConfig, PlantConfig, UnmodelledConfig};
 pub use reader::Origins as KeyOrigins;
 
+/// The embedded `[model]` defaults (no extra terms).
+pub const MODEL_DEFAULTS: &str = include_str!("../../config/model.toml");
+
 /// The embedded default files, in load order.
-pub const DEFAULT_FILES: [(&str, &str); 4] = [
+pub const DEFAULT_FILES: [(&str, &str); 6] = [
     (
         "config/vehicle.toml",
         include_str!("../../config/vehicle.toml"),
@@ -27,6 +39,8 @@ pub const DEFAULT_FILES: [(&str, &str); 4] = [
     ),
     ("config/world.toml", include_str!("../../config/world.toml")),
     ("config/sim.toml", include_str!("../../config/sim.toml")),
+    ("config/plant.toml", include_str!("../../config/plant.toml")),
+    ("config/model.toml", MODEL_DEFAULTS),
 ];
 
 /// One problem found in the configuration.
@@ -176,6 +190,30 @@ pub struct VehicleConfig {
     pub landing_gear_height_m: f64,
     pub limits: LimitsConfig,
     pub proximity: ProximityConfig,
+    /// Arm angle of each rotor about body z, rad (key `arm_angles_deg`, optional; default
+    /// (i-1) 2 pi / n, eq. 2.2). A quadrotor X has 45, 135, 225, 315 deg.
+    pub arm_angles_rad: Vec<f64>,
+    /// Centre of mass minus the geometric centre of the rotor layout, in B, m (optional key;
+    /// default 0). Rotor positions relative to the CoM are O_Pi - this.
+    pub com_offset_m: [f64; 3],
+    /// Thrust of one rotor from its normalised command u in [0, 1] (optional; needed only to read
+    /// logs with `u_i` columns).
+    pub thrust_map: Option<ThrustMap>,
+}
+
+/// T(u) = c0 + c1 u + c2 u^2 per rotor, N, for normalised motor commands u in [0, 1].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ThrustMap {
+    /// [c0, c1, c2], N.
+    pub coefficients_n: [f64; 3],
+}
+
+impl ThrustMap {
+    /// Thrust for command u, N.
+    pub fn thrust_n(&self, u: f64) -> f64 {
+        let [c0, c1, c2] = self.coefficients_n;
+        c0 + u * (c1 + u * c2)
+    }
 }
 
 impl VehicleConfig {
@@ -247,6 +285,17 @@ pub struct Config {
     pub controller: ControllerConfig,
     pub world: WorldConfig,
     pub sim: SimConfig,
+    /// Truth-only effects of the plant (`[plant.unmodelled]`); never given to the controller.
+    pub plant: PlantConfig,
+    /// The controller's model beyond `vehicle` (`[model]`, or a `--model` file).
+    pub model: ModelConfig,
+}
+
+impl Config {
+    /// The vehicle the controller's model uses: the model file's, or the configured one.
+    pub fn controller_vehicle(&self) -> &VehicleConfig {
+        self.model.vehicle.as_ref().unwrap_or(&self.vehicle)
+    }
 }
 
 /// Loads the embedded defaults overlaid with `files`, in order.
@@ -295,8 +344,10 @@ pub fn read_document(doc: &Table, origins: &Origins) -> Result<Config, ConfigErr
     let controller = read_controller(doc, origins, &mut issues);
     let world = read_world(doc, origins, &mut issues);
     let sim = read_sim(doc, origins, &mut issues);
+    let plant = plant::read_plant(doc, origins, &mut issues, vehicle.rotor_count);
+    let model = model::read_model(doc, origins, &mut issues, vehicle.rotor_count);
     for key in doc.keys() {
-        if !["vehicle", "controller", "world", "sim"].contains(&key.as_str()) {
+        if !["vehicle", "controller", "world", "sim", "plant", "model"].contains(&key.as_str()) {
             issues.push(ConfigIssue {
                 file: origins.file_of(key).to_string(),
                 key: key.clone(),
@@ -310,13 +361,19 @@ pub fn read_document(doc: &Table, origins: &Origins) -> Result<Config, ConfigErr
             controller,
             world,
             sim,
+            plant,
+            model,
         })
     } else {
         Err(ConfigError::Invalid(issues))
     }
 }
 
-fn read_vehicle(doc: &Table, origins: &Origins, issues: &mut Vec<ConfigIssue>) -> VehicleConfig {
+pub(crate) fn read_vehicle(
+    doc: &Table,
+    origins: &Origins,
+    issues: &mut Vec<ConfigIssue>,
+) -> VehicleConfig {
     let mut s = Section::root(doc, "vehicle", origins, issues);
     let rotor_count = s.u64("rotor_count") as usize;
     if rotor_count < 3 && s.has("rotor_count") {
@@ -393,6 +450,29 @@ fn read_vehicle(doc: &Table, origins: &Origins, issues: &mut Vec<ConfigIssue>) -
         p.finish();
         proximity
     };
+    let arm_angles_rad = read_arm_angles(&mut s, rotor_count);
+    let com_offset_m = if s.has("com_offset_m") {
+        s.vec3("com_offset_m")
+    } else {
+        [0.0; 3]
+    };
+    let thrust_map = s.has("thrust_map").then(|| {
+        let mut t = s.section("thrust_map");
+        let c = t.f64_array("coefficients_n");
+        if c.len() != 3 {
+            t.problem(
+                "coefficients_n",
+                format!(
+                    "expected [c0, c1, c2] of T(u) = c0 + c1 u + c2 u^2 in N, found {} numbers",
+                    c.len()
+                ),
+            );
+        }
+        t.finish();
+        ThrustMap {
+            coefficients_n: [0, 1, 2].map(|k| c.get(k).copied().unwrap_or(f64::NAN)),
+        }
+    });
     let v = VehicleConfig {
         rotor_count,
         mass_kg,
@@ -406,6 +486,9 @@ fn read_vehicle(doc: &Table, origins: &Origins, issues: &mut Vec<ConfigIssue>) -
         landing_gear_height_m,
         limits,
         proximity,
+        arm_angles_rad,
+        com_offset_m,
+        thrust_map,
     };
     let hover_omega =
         (v.mass_kg * v.gravity_m_s2 / (v.rotor_count as f64 * v.thrust_coefficient)).sqrt();
@@ -417,6 +500,83 @@ fn read_vehicle(doc: &Table, origins: &Origins, issues: &mut Vec<ConfigIssue>) -
     }
     s.finish();
     v
+}
+
+/// `arm_angles_deg` when given (one per rotor), else eq. 2.2: (i-1) 2 pi / n.
+fn read_arm_angles(s: &mut Section, rotor_count: usize) -> Vec<f64> {
+    let default = (0..rotor_count)
+        .map(|i| i as f64 * 2.0 * std::f64::consts::PI / rotor_count as f64)
+        .collect();
+    if !s.has("arm_angles_deg") {
+        return default;
+    }
+    let deg = s.f64_array("arm_angles_deg");
+    if deg.len() != rotor_count {
+        s.problem(
+            "arm_angles_deg",
+            format!(
+                "needs one angle per rotor ({rotor_count}), found {}",
+                deg.len()
+            ),
+        );
+        return default;
+    }
+    deg.iter().map(|d| d.to_radians()).collect()
+}
+
+/// The vehicle as a `[vehicle]` table that [`read_vehicle`] reads back to the same values
+/// (arm angles and CoM offset written explicitly).
+pub fn vehicle_to_toml(v: &VehicleConfig) -> Table {
+    use toml::Value;
+    let num = Value::Float;
+    let arr = |xs: &[f64]| Value::Array(xs.iter().map(|x| Value::Float(*x)).collect());
+    let table = |pairs: Vec<(&str, Value)>| {
+        Value::Table(pairs.into_iter().map(|(k, v)| (k.to_string(), v)).collect())
+    };
+    let l = &v.limits;
+    let p = &v.proximity;
+    let arm_deg: Vec<f64> = v.arm_angles_rad.iter().map(|a| a.to_degrees()).collect();
+    let mut pairs = vec![
+        ("rotor_count", Value::Integer(v.rotor_count as i64)),
+        ("mass_kg", num(v.mass_kg)),
+        ("inertia_kg_m2", arr(&v.inertia_kg_m2)),
+        ("arm_length_m", num(v.arm_length_m)),
+        ("arm_angles_deg", arr(&arm_deg)),
+        ("com_offset_m", arr(&v.com_offset_m)),
+        ("propeller_diameter_in", num(v.propeller_diameter_in)),
+        ("thrust_coefficient", num(v.thrust_coefficient)),
+        ("torque_coefficient", num(v.torque_coefficient)),
+        ("spin_directions", arr(&v.spin_directions)),
+        ("gravity_m_s2", num(v.gravity_m_s2)),
+        ("landing_gear_height_m", num(v.landing_gear_height_m)),
+        (
+            "limits",
+            table(vec![
+                ("rotor_speed_max_rad_s", num(l.rotor_speed_max_rad_s)),
+                ("rotor_accel_max_rad2_s3", num(l.rotor_accel_max_rad2_s3)),
+                ("tilt_min_rad", num(l.tilt_min_rad)),
+                ("tilt_max_rad", num(l.tilt_max_rad)),
+                ("tilt_rate_max_rad_s", num(l.tilt_rate_max_rad_s)),
+            ]),
+        ),
+        (
+            "proximity",
+            table(vec![
+                ("k1", num(p.k1)),
+                ("k2", num(p.k2)),
+                ("min_distance_m", num(p.min_distance_m)),
+                ("full_influence_height_m", num(p.full_influence_height_m)),
+                ("cutoff_height_m", num(p.cutoff_height_m)),
+            ]),
+        ),
+    ];
+    if let Some(t) = &v.thrust_map {
+        pairs.push((
+            "thrust_map",
+            table(vec![("coefficients_n", arr(&t.coefficients_n))]),
+        ));
+    }
+    pairs.into_iter().map(|(k, v)| (k.to_string(), v)).collect()
 }
 
 fn read_controller(

@@ -6,11 +6,13 @@ use crate::config::VehicleConfig;
 /// Geometry and rotor coefficients of an n-rotor vehicle with rotors tiltable about their arms.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Geometry {
-    /// Arm angle of rotor i about body z, rad: (i-1) 2 pi / n (eq. 2.1).
+    /// Arm angle of rotor i about body z, rad: (i-1) 2 pi / n (eq. 2.1) unless the vehicle file
+    /// gives `arm_angles_deg`.
     pub arm_angle_rad: Vec<f64>,
     /// (sin, cos) of each arm angle, computed once.
     arm_sin_cos: Vec<(f64, f64)>,
-    /// Rotor centre O_Pi in the body frame B, m (eq. 2.2).
+    /// Rotor centre O_Pi in the body frame B relative to the CoM, m (eq. 2.2, shifted by the
+    /// vehicle's `com_offset_m`).
     pub rotor_pos_b: Vec<Vec3>,
     /// k_Pi, +1 or -1 (eq. 2.5).
     pub spin: Vec<f64>,
@@ -29,13 +31,11 @@ pub struct Geometry {
 
 impl Geometry {
     pub fn from_config(v: &VehicleConfig) -> Geometry {
-        let n = v.rotor_count;
-        let arm_angle_rad: Vec<f64> = (0..n)
-            .map(|i| i as f64 * 2.0 * std::f64::consts::PI / n as f64)
-            .collect();
+        let arm_angle_rad = v.arm_angles_rad.clone();
+        let com = Vec3::from(v.com_offset_m);
         let rotor_pos_b = arm_angle_rad
             .iter()
-            .map(|b| Vec3::new(v.arm_length_m * b.cos(), v.arm_length_m * b.sin(), 0.0))
+            .map(|b| Vec3::new(v.arm_length_m * b.cos(), v.arm_length_m * b.sin(), 0.0) - com)
             .collect();
         Geometry {
             arm_sin_cos: arm_angle_rad.iter().map(|b| b.sin_cos()).collect(),

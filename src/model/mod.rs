@@ -8,6 +8,7 @@ pub mod cost;
 pub mod energy;
 pub mod geometry;
 pub mod proximity;
+pub mod terms;
 
 pub use geometry::Geometry;
 

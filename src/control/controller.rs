@@ -2,7 +2,7 @@
 //! the energy cost (eq. 4.14-4.19) and, in the `extended-control` setup, the proximity effect in
 //! the allocation (eq. 5.1-5.2) and the distance-dependent resting speed (eq. 5.7-5.10).
 
-use crate::config::{AccelerationFeedback, ControllerConfig, VehicleConfig};
+use crate::config::{AccelerationFeedback, ControllerConfig, EffectsConfig, VehicleConfig};
 use crate::model::allocation::{RotorInputs, Vec6, jerk_drift, jerk_matrix, solve_allocation};
 use crate::model::cost::{CostParams, total_cost};
 use crate::model::proximity::{ProximityLaw, omega_rest_near_surface};
@@ -13,6 +13,7 @@ use crate::world::World;
 use super::feedback::{
     ErrorGains, angular_jerk_reference, null_space_gradient, position_jerk_reference,
 };
+use super::model_terms::ModelTerms;
 
 /// What the controller computed in its last step, for logs, telemetry and tests.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -48,6 +49,8 @@ pub struct Controller {
     omega_min_sq: f64,
     /// Unit of Omega_dot in the allocation, (rad/s)^2 (see [`solve_allocation`]).
     omega_scale: f64,
+    /// Terms of `[model]` beyond the thesis model (none by default).
+    model_terms: Option<ModelTerms>,
     pub last: ControllerDiagnostics,
 }
 
@@ -73,6 +76,7 @@ impl Controller {
             inertia_inv,
             omega_min_sq: gains.omega_min_rad_s.powi(2),
             omega_scale: omega_rest,
+            model_terms: None,
             last: ControllerDiagnostics {
                 omega_rest: [omega_rest; N],
                 lambda_model: [1.0; N],
@@ -84,6 +88,12 @@ impl Controller {
             },
             geom,
         }
+    }
+
+    /// Adds the terms of `[model]` to the controller's model (see [`ModelTerms`]).
+    pub fn with_model_effects(mut self, effects: &EffectsConfig) -> Controller {
+        self.model_terms = ModelTerms::from_effects(effects, &self.geom);
+        self
     }
 
     pub fn geometry(&self) -> &Geometry {
@@ -101,7 +111,7 @@ impl Controller {
     }
 
     /// lambda_i, d lambda_i / d alpha_i and Omega_rest,i from the controller's model.
-    fn rotor_model(&self, est: &StateEstimate) -> (Rotors, Rotors, Rotors) {
+    fn rotor_model(&self, est: &StateEstimate, alpha: &Rotors) -> (Rotors, Rotors, Rotors) {
         let free = self.geom.omega_rest();
         let (mut lambda, mut dlambda, mut rest) = ([1.0; N], [0.0; N], [free; N]);
         if !self.aware {
@@ -114,7 +124,7 @@ impl Controller {
             if h >= self.law.cutoff_height_m {
                 continue; // out of reach: lambda = 1, free resting speed
             }
-            let (axis_b, daxis_b) = self.geom.rotor_axis_and_dalpha_b(i, est.alpha[i]);
+            let (axis_b, daxis_b) = self.geom.rotor_axis_and_dalpha_b(i, alpha[i]);
             let (axis, daxis) = (est.r_wb * axis_b, est.r_wb * daxis_b);
             (lambda[i], dlambda[i]) =
                 self.law
@@ -127,16 +137,41 @@ impl Controller {
 
     /// One control step: the actuator rates of eq. 4.9 for the estimate and the reference.
     pub fn step(&mut self, est: &StateEstimate, reference: &Reference) -> ActuatorCommand {
-        let (lambda, dlambda, omega_rest) = self.rotor_model(est);
+        let alpha = self
+            .model_terms
+            .as_ref()
+            .map_or(est.alpha, |m| m.model_tilts(&est.alpha));
+        let (mut lambda, mut dlambda, mut omega_rest) = self.rotor_model(est, &alpha);
         let omega_sq = est.omega_sq.map(|w| w.max(0.0));
-        let (f_b, tau_b) = self.geom.body_wrench(&omega_sq, &est.alpha, &lambda);
+        let mut extra = crate::model::terms::Wrench::default();
+        if let Some(m) = &self.model_terms {
+            // [model] terms: extra thrust ratios on lambda (eq. 5.1) and the resting speed (5.7),
+            // drag and inflow as an additive wrench.
+            let (ratios, wrench) = m.evaluate(
+                &self.geom, &self.map, &self.law, est, &alpha, &omega_sq, &lambda,
+            );
+            for i in 0..N {
+                lambda[i] *= ratios[i];
+                dlambda[i] *= ratios[i];
+                omega_rest[i] /= ratios[i];
+            }
+            extra = wrench;
+        }
+        let (f_rotors, tau_rotors) = self.geom.body_wrench(&omega_sq, &alpha, &lambda);
+        let (f_b, tau_b) = (f_rotors + extra.force_b, tau_rotors + extra.torque_b);
         let (acc_w, omega_dot_b) = match self.gains.acceleration_feedback {
             // (4.3) the simplified model: p_ddot = -g e3 + R F(alpha) Omega / m, omega_dot = J^-1 tau
+            // (with the [model] wrench added to F(alpha) Omega)
             AccelerationFeedback::Model => (
                 est.r_wb * f_b / self.geom.mass_kg - Vec3::new(0.0, 0.0, self.geom.gravity),
                 self.inertia_inv * tau_b,
             ),
-            AccelerationFeedback::Measured => (est.a_w, est.omega_dot_b),
+            AccelerationFeedback::Measured => (
+                self.model_terms
+                    .as_ref()
+                    .map_or(est.a_w, |m| m.corrected_acceleration(est)),
+                est.omega_dot_b,
+            ),
         };
         let g = &self.gains;
         let jerk_lin =
@@ -154,7 +189,7 @@ impl Controller {
 
         // (4.8) A(alpha, Omega) and b
         let rotors = RotorInputs {
-            alpha: est.alpha,
+            alpha,
             omega_sq,
             lambda,
             dlambda_dalpha: dlambda,

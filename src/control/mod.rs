@@ -4,6 +4,7 @@
 
 mod controller;
 pub mod feedback;
+pub mod model_terms;
 pub mod trajectory;
 
 pub use controller::{Controller, ControllerDiagnostics, attitude_error};

@@ -5,6 +5,8 @@
 mod contact;
 mod dynamics;
 mod plant;
+pub mod sensors;
+pub mod unmodelled;
 
 pub use dynamics::{Derivative, PlantState};
 pub use plant::{Plant, PlantLimits, RotorEnvironment};

@@ -4,8 +4,11 @@ use super::contact;
 use super::dynamics::{
     Derivative, PlantState, RigidBody, advance, rigid_body_derivative, rk4_combine,
 };
-use crate::config::{LimitsConfig, VehicleConfig};
+use super::sensors::{Imu, ImuSample};
+use super::unmodelled::{Unmodelled, derive_seed, seed_source};
+use crate::config::{LimitsConfig, UnmodelledConfig, VehicleConfig};
 use crate::model::proximity::ProximityLaw;
+use crate::model::terms::TermContext;
 use crate::model::{Geometry, Mat3, N, Rotors, Vec3};
 use crate::msg::{ActuatorCommand, StateEstimate};
 use crate::world::{SurfaceBelow, World};
@@ -97,6 +100,11 @@ pub struct Plant {
     /// Derivative at the end of the last step (accelerometer, angular acceleration).
     pub last_derivative: Derivative,
     pub env: RotorEnvironment,
+    /// Truth-only effects (`[plant.unmodelled]`); none unless [`Plant::with_unmodelled`].
+    pub unmodelled: Unmodelled,
+    imu: Imu,
+    /// The IMU reading at the end of the last step (equal to the truth with an ideal IMU).
+    pub last_imu: ImuSample,
 }
 
 impl Plant {
@@ -118,7 +126,15 @@ impl Plant {
             inertia: geom.inertia,
             inertia_inv,
         };
+        let unmodelled = Unmodelled::none(&geom, &initial.omega_sq, &initial.alpha);
+        let imu = Imu::new(crate::config::EffectsConfig::none().imu, 0, 0);
         let mut plant = Plant {
+            unmodelled,
+            imu,
+            last_imu: ImuSample {
+                specific_force_b: Vec3::zeros(),
+                omega_b: initial.omega_b,
+            },
             geom,
             law,
             world,
@@ -143,7 +159,72 @@ impl Plant {
         let axes = plant.axes_b(&plant.state);
         (plant.env.lambda, plant.env.height) = plant.lambdas(&plant.state, &r_wb, &axes);
         plant.last_derivative = plant.evaluate(&plant.state, &axes, &[0.0; N], &[0.0; N]).d;
+        plant.last_imu = ImuSample {
+            specific_force_b: plant.specific_force_b(),
+            omega_b: plant.state.omega_b,
+        };
         plant
+    }
+
+    /// Adds the truth-only effects of `u`; `seed` (the simulation seed) seeds every noise source.
+    /// The plant's mass, c_f and CoM errors are not applied here: build the plant from
+    /// [`UnmodelledConfig::true_vehicle`] for those.
+    pub fn with_unmodelled(mut self, u: &UnmodelledConfig, seed: u64) -> Plant {
+        let s = &self.state;
+        self.unmodelled = Unmodelled::from_config(u, &self.geom, &s.omega_sq, &s.alpha, seed);
+        self.imu = Imu::new(
+            u.effects.imu,
+            derive_seed(seed, seed_source::ACCELEROMETER),
+            derive_seed(seed, seed_source::GYRO),
+        );
+        let axes = self.acting_axes_b(&self.axes_b(&self.state));
+        self.last_derivative = self.evaluate(&self.state, &axes, &[0.0; N], &[0.0; N]).d;
+        self.last_imu = self.imu.sample(self.specific_force_b(), self.state.omega_b);
+        self
+    }
+
+    /// The rotor axes that act: the commanded ones, except a faulty tilt servo's true tilt.
+    fn acting_axes_b(&self, commanded: &[Vec3; N]) -> [Vec3; N] {
+        let mut axes = *commanded;
+        if let Some(k) = self.unmodelled.actuators.faulty_arm() {
+            axes[k] = self
+                .geom
+                .rotor_axis_b(k, self.unmodelled.actuators.servo_tilt());
+        }
+        axes
+    }
+
+    /// Body wrench with the truth-only terms: acting rotor speeds and tilts, the extra thrust
+    /// ratios on top of lambda, and the additive drag and inflow wrench (air-relative velocity).
+    fn unmodelled_wrench(
+        &self,
+        s: &PlantState,
+        r_wb: &Mat3,
+        axes: &[Vec3; N],
+        lambda: &Rotors,
+        height: &Rotors,
+    ) -> (Vec3, Vec3) {
+        let u = &self.unmodelled;
+        let omega_sq = u.acting_omega_sq(&s.omega_sq);
+        let up = r_wb.row(2).transpose();
+        let hub_z: Rotors = std::array::from_fn(|i| s.p_w.z + up.dot(&self.geom.rotor_pos_b[i]));
+        let ctx = TermContext {
+            geom: &self.geom,
+            r_wb,
+            v_air_b: r_wb.transpose() * (s.v_w - u.wind.wind_w()),
+            omega_b: s.omega_b,
+            omega_sq: &omega_sq,
+            axes_b: axes,
+            lambda,
+            height_below_m: height,
+            hub_z_w: &hub_z,
+        };
+        let lambda_eff: Rotors = std::array::from_fn(|i| lambda[i] * u.aero.thrust_ratio(i, &ctx));
+        let (f_b, tau_b) = self
+            .geom
+            .body_wrench_from_axes(&omega_sq, |i| axes[i], &lambda_eff);
+        let extra = u.aero.extra_wrench(&ctx);
+        (f_b + extra.force_b, tau_b + extra.torque_b)
     }
 
     /// Centre of rotor i in W, m.
@@ -197,10 +278,13 @@ impl Plant {
     ) -> Evaluation {
         let r_wb = *s.q_wb.to_rotation_matrix().matrix();
         let (lambda, height) = self.lambdas(s, &r_wb, axes);
-        let omega_sq = s.omega_sq.map(|w| w.max(0.0));
-        let (f_b, tau_b) = self
-            .geom
-            .body_wrench_from_axes(&omega_sq, |i| axes[i], &lambda);
+        let (f_b, tau_b) = if self.unmodelled.is_active() {
+            self.unmodelled_wrench(s, &r_wb, axes, &lambda, &height)
+        } else {
+            let omega_sq = s.omega_sq.map(|w| w.max(0.0));
+            self.geom
+                .body_wrench_from_axes(&omega_sq, |i| axes[i], &lambda)
+        };
         let (v_dot, q_dot, omega_dot) = rigid_body_derivative(s, &r_wb, &f_b, &tau_b, &self.body);
         let d = Derivative {
             p_dot: s.v_w,
@@ -237,6 +321,11 @@ impl Plant {
             );
         }
         self.refresh_environment();
+        if self.unmodelled.is_active() {
+            let airspeed = (s0.v_w - self.unmodelled.wind.wind_w()).norm();
+            self.unmodelled
+                .step_before(&s0.omega_sq, &s0.alpha, airspeed, dt);
+        }
         // alpha moves linearly within the step, so the stage axes follow from one sin/cos per rotor.
         let sc0: [(f64, f64); N] = std::array::from_fn(|i| s0.alpha[i].sin_cos());
         let axes_at = |fraction: f64| -> [Vec3; N] {
@@ -245,7 +334,11 @@ impl Plant {
                 self.geom.rotor_axis_from_sin_cos(i, sa, ca)
             })
         };
-        let (axes_0, axes_half, axes_1) = (axes_at(0.0), axes_at(0.5), axes_at(1.0));
+        let (axes_0, axes_half, axes_1) = (
+            self.acting_axes_b(&axes_at(0.0)),
+            self.acting_axes_b(&axes_at(0.5)),
+            self.acting_axes_b(&axes_at(1.0)),
+        );
         let k1 = self.evaluate(&s0, &axes_0, &w_rate, &a_rate).d;
         let k2 = self
             .evaluate(&advance(&s0, &k1, dt / 2.0), &axes_half, &w_rate, &a_rate)
@@ -265,7 +358,11 @@ impl Plant {
             clamped |= a != s.alpha[i];
             s.alpha[i] = a;
         }
-        let axes_end = if clamped { self.axes_b(&s) } else { axes_1 };
+        let axes_end = if clamped {
+            self.acting_axes_b(&self.axes_b(&s))
+        } else {
+            axes_1
+        };
         let free = self.evaluate(&s, &axes_end, &w_rate, &a_rate);
         let contact = contact::resolve(&mut s, &self.world, self.gear_height, free.d.v_dot.z);
         self.state = s;
@@ -283,6 +380,19 @@ impl Plant {
         self.env.lambda = end.lambda;
         self.env.height = end.height;
         self.last_derivative = end.d;
+        if self.unmodelled.is_active() {
+            self.unmodelled
+                .step_after(self.geom.c_tau, &self.state.omega_sq, dt);
+        }
+        let truth = ImuSample {
+            specific_force_b: self.specific_force_b(),
+            omega_b: self.state.omega_b,
+        };
+        self.last_imu = if self.imu.is_ideal() {
+            truth
+        } else {
+            self.imu.sample(truth.specific_force_b, truth.omega_b)
+        };
     }
 
     /// Accelerometer reading: specific force R^T (p_ddot + g e3) in B, m/s^2.
@@ -291,15 +401,26 @@ impl Plant {
         r_wb.inverse() * (self.last_derivative.v_dot + Vec3::new(0.0, 0.0, self.geom.gravity))
     }
 
-    /// A perfect state estimate (v1): the truth, as an ideal estimator would deliver it.
+    /// The state estimate: the truth for position, velocity and attitude (v1: a perfect
+    /// estimator), the IMU for acceleration (R f_meas - g e3) and rate, and the commanded
+    /// actuator states. With an ideal IMU this is the truth.
     pub fn estimate(&self) -> StateEstimate {
         let s = &self.state;
+        let r_wb = *s.q_wb.to_rotation_matrix().matrix();
+        let (a_w, omega_b) = if self.imu.is_ideal() {
+            (self.last_derivative.v_dot, s.omega_b)
+        } else {
+            (
+                r_wb * self.last_imu.specific_force_b - Vec3::new(0.0, 0.0, self.geom.gravity),
+                self.last_imu.omega_b,
+            )
+        };
         StateEstimate {
             p_w: s.p_w,
             v_w: s.v_w,
-            a_w: self.last_derivative.v_dot,
-            r_wb: *s.q_wb.to_rotation_matrix().matrix(),
-            omega_b: s.omega_b,
+            a_w,
+            r_wb,
+            omega_b,
             omega_dot_b: self.last_derivative.omega_dot,
             omega_sq: s.omega_sq,
             alpha: s.alpha,

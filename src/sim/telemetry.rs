@@ -17,8 +17,11 @@ pub struct Telemetry {
     pub v_w: Vec3,
     /// Acceleration in W, m/s^2.
     pub a_w: Vec3,
-    /// Accelerometer: specific force in B, m/s^2 (+g on z at rest).
+    /// Accelerometer reading: specific force in B, m/s^2 (+g on z at rest), with the IMU's bias
+    /// and noise when `[plant.unmodelled.imu]` sets them.
     pub specific_force_b: Vec3,
+    /// Gyro reading: angular velocity in B, rad/s (the truth plus the IMU's noise).
+    pub gyro_b: Vec3,
     /// R_B^W as a unit quaternion.
     pub q_wb: nalgebra::UnitQuaternion<f64>,
     /// Angular velocity in B, rad/s.

@@ -69,13 +69,18 @@ impl SimVehicle {
         }
         let world = World::from_config(&config.world);
         let setup = config.controller.setup;
+        // The plant is the truth: the vehicle file with the truth-only errors of [plant.unmodelled];
+        // the controller gets its own model (the vehicle file or a --model file, plus [model]).
+        let truth = &config.plant.unmodelled;
         let plant = Plant::new(
-            &config.vehicle,
+            &truth.true_vehicle(&config.vehicle),
             world.clone(),
             setup.plant_has_proximity(),
             initial,
-        );
-        let controller = Controller::new(&config.vehicle, &config.controller, world);
+        )
+        .with_unmodelled(truth, config.sim.seed);
+        let controller = Controller::new(config.controller_vehicle(), &config.controller, world)
+            .with_model_effects(&config.model.effects);
         let pose = Pose {
             p: initial.p_w,
             r: *initial.q_wb.to_rotation_matrix().matrix(),
@@ -333,7 +338,8 @@ impl SimVehicle {
             p_w: s.p_w,
             v_w: s.v_w,
             a_w: d.v_dot,
-            specific_force_b: self.plant.specific_force_b(),
+            specific_force_b: self.plant.last_imu.specific_force_b,
+            gyro_b: self.plant.last_imu.omega_b,
             q_wb: s.q_wb,
             omega_b: s.omega_b,
             rotor_speed_rad_s: s.omega_sq.map(|w| w.max(0.0).sqrt()),

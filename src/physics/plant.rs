@@ -323,8 +323,10 @@ impl Plant {
         self.refresh_environment();
         if self.unmodelled.is_active() {
             let airspeed = (s0.v_w - self.unmodelled.wind.wind_w()).norm();
+            let w_end: Rotors = std::array::from_fn(|i| s0.omega_sq[i] + w_rate[i] * dt);
+            let a_end: Rotors = std::array::from_fn(|i| s0.alpha[i] + a_rate[i] * dt);
             self.unmodelled
-                .step_before(&s0.omega_sq, &s0.alpha, airspeed, dt);
+                .step_before((&s0.omega_sq, &s0.alpha), (&w_end, &a_end), airspeed, dt);
         }
         // alpha moves linearly within the step, so the stage axes follow from one sin/cos per rotor.
         let sc0: [(f64, f64); N] = std::array::from_fn(|i| s0.alpha[i].sin_cos());

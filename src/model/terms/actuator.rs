@@ -10,6 +10,18 @@ pub fn first_order_lag(y: f64, u: f64, tau: f64, dt: f64) -> f64 {
     y + (u - y) * (1.0 - (-dt / tau).exp())
 }
 
+/// First-order lag over a step in which the command moves linearly from u0 to u1 (first-order
+/// hold), exact: y(dt) = a y + (1 - a) u0 + (u1 - u0)(1 - tau (1 - a) / dt), a = exp(-dt / tau).
+/// Sampled logs need this form: holding each sample (zero-order hold) would add a delay of half
+/// a sample to the lag.
+pub fn first_order_lag_linear(y: f64, u0: f64, u1: f64, tau: f64, dt: f64) -> f64 {
+    if tau <= 0.0 {
+        return u1;
+    }
+    let a = (-dt / tau).exp();
+    a * y + (1.0 - a) * u0 + (u1 - u0) * (1.0 - tau * (1.0 - a) / dt)
+}
+
 /// Moves y towards u by at most rate_max dt; rate_max = 0 means no limit.
 pub fn rate_limited(y: f64, u: f64, rate_max: f64, dt: f64) -> f64 {
     if rate_max <= 0.0 {
@@ -45,6 +57,25 @@ mod tests {
         }
         assert!((y - (1.0 - (-1.0f64).exp())).abs() < 1e-12);
         assert_eq!(first_order_lag(0.3, 1.0, 0.0, 1e-3), 1.0);
+    }
+
+    #[test]
+    fn linear_hold_lag_matches_the_ramp_response_by_hand() {
+        // ramp u = t from y = 0: y(t) = t - tau (1 - e^(-t/tau)); tau = 0.05, over 0.2 s in 20 steps
+        let (tau, dt) = (0.05, 0.01);
+        let mut y = 0.0;
+        for k in 0..20 {
+            y = first_order_lag_linear(y, k as f64 * dt, (k + 1) as f64 * dt, tau, dt);
+        }
+        let hand = 0.2 - tau * (1.0 - (-0.2f64 / tau).exp());
+        assert!((y - hand).abs() < 1e-12, "{y} vs {hand}");
+        // a constant command reduces to the exact zero-order-hold form
+        assert!(
+            (first_order_lag_linear(0.0, 1.0, 1.0, 0.1, 0.01)
+                - first_order_lag(0.0, 1.0, 0.1, 0.01))
+            .abs()
+                < 1e-15
+        );
     }
 
     #[test]

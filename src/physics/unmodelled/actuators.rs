@@ -4,7 +4,7 @@
 //! these are the values that produce thrust.
 
 use crate::config::TiltServoConfig;
-use crate::model::terms::actuator::{backlash, first_order_lag, rate_limited};
+use crate::model::terms::actuator::{backlash, first_order_lag_linear, rate_limited};
 use crate::model::{N, Rotors};
 
 /// State of the true actuators.
@@ -12,12 +12,17 @@ use crate::model::{N, Rotors};
 pub struct ActuatorTruth {
     motor_time_constant_s: f64,
     servo: TiltServoConfig,
-    /// True squared rotor speeds Omega_i, (rad/s)^2 (before battery sag).
+    /// True squared rotor speeds Omega_i at the end of the last step, (rad/s)^2 (before sag).
+    omega_sq_end: Rotors,
+    /// Their mean over the last step: what acts during it (second-order accurate hold).
     pub omega_sq: Rotors,
-    /// The faulty servo's lagged and rate-limited tilt before backlash, rad.
+    /// The faulty servo's lagged tilt, its rate-limited tilt and its output after backlash
+    /// (before bias), rad.
+    servo_lagged: f64,
     servo_driven: f64,
-    /// The faulty servo's output after backlash, before bias, rad.
     servo_out: f64,
+    /// The output's mean over the last step.
+    servo_mean: f64,
 }
 
 impl ActuatorTruth {
@@ -31,9 +36,12 @@ impl ActuatorTruth {
         ActuatorTruth {
             motor_time_constant_s,
             servo,
+            omega_sq_end: *omega_sq,
             omega_sq: *omega_sq,
+            servo_lagged: a,
             servo_driven: a,
             servo_out: a,
+            servo_mean: a,
         }
     }
 
@@ -54,29 +62,33 @@ impl ActuatorTruth {
 
     /// The faulty arm's true tilt, rad.
     pub fn servo_tilt(&self) -> f64 {
-        self.servo_out + self.servo.bias_rad
+        self.servo_mean + self.servo.bias_rad
     }
 
-    /// Moves the true states one step dt towards the commanded squared speeds and tilts.
-    pub fn step(&mut self, commanded_omega_sq: &Rotors, commanded_alpha: &Rotors, dt: f64) {
-        if self.motors_lag() {
-            for i in 0..N {
-                self.omega_sq[i] = first_order_lag(
-                    self.omega_sq[i],
-                    commanded_omega_sq[i],
-                    self.motor_time_constant_s,
-                    dt,
-                );
-            }
-        } else {
-            self.omega_sq = *commanded_omega_sq;
+    /// Moves the true states over a step dt in which the commands move linearly from `start` to
+    /// `end` (squared speeds, tilts); the acting values are the means over the step.
+    pub fn step(&mut self, start: (&Rotors, &Rotors), end: (&Rotors, &Rotors), dt: f64) {
+        let tau = self.motor_time_constant_s;
+        for i in 0..N {
+            let y0 = self.omega_sq_end[i];
+            let y1 = first_order_lag_linear(y0, start.0[i], end.0[i], tau, dt);
+            self.omega_sq_end[i] = y1;
+            self.omega_sq[i] = 0.5 * (y0 + y1);
         }
         if let Some(k) = self.servo.rotor {
-            let s = &self.servo;
-            let lagged =
-                first_order_lag(self.servo_driven, commanded_alpha[k], s.time_constant_s, dt);
-            self.servo_driven = rate_limited(self.servo_driven, lagged, s.rate_limit_rad_s, dt);
+            let s = self.servo;
+            let before = self.servo_out;
+            self.servo_lagged = first_order_lag_linear(
+                self.servo_lagged,
+                start.1[k],
+                end.1[k],
+                s.time_constant_s,
+                dt,
+            );
+            self.servo_driven =
+                rate_limited(self.servo_driven, self.servo_lagged, s.rate_limit_rad_s, dt);
             self.servo_out = backlash(self.servo_out, self.servo_driven, s.backlash_rad);
+            self.servo_mean = 0.5 * (before + self.servo_out);
         }
     }
 }
@@ -97,11 +109,12 @@ mod tests {
         let mut a = ActuatorTruth::new(0.0, servo, &[0.0; N], &[0.0; N]);
         let mut cmd = [0.0; N];
         cmd[2] = 0.5;
-        // 0.1 s at 1 rad/s: driven 0.1, backlash leaves 0.09, bias adds 0.05
+        // 0.1 s at 1 rad/s: driven 0.1, backlash leaves 0.09 (mean over the last step 0.0895),
+        // bias adds 0.05
         for _ in 0..100 {
-            a.step(&[1.0; N], &cmd, 1e-3);
+            a.step((&[1.0; N], &cmd), (&[1.0; N], &cmd), 1e-3);
         }
-        assert!((a.servo_tilt() - (0.1 - 0.01 + 0.05)).abs() < 1e-12);
+        assert!((a.servo_tilt() - (0.0895 + 0.05)).abs() < 1e-12);
         assert_eq!(a.faulty_arm(), Some(2));
         assert_eq!(a.omega_sq, [1.0; N]);
     }

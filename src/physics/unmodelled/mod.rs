@@ -131,15 +131,16 @@ impl Unmodelled {
     }
 
     /// Advances wind and actuators over the coming step from the commanded state at its start.
+    /// (The commanded squared speeds and tilts move linearly from `start` to `end` in the step.)
     pub fn step_before(
         &mut self,
-        commanded_omega_sq: &Rotors,
-        commanded_alpha: &Rotors,
+        start: (&Rotors, &Rotors),
+        end: (&Rotors, &Rotors),
         airspeed: f64,
         dt: f64,
     ) {
         self.wind.step(dt, airspeed);
-        self.actuators.step(commanded_omega_sq, commanded_alpha, dt);
+        self.actuators.step(start, end, dt);
     }
 
     /// Books the energy of the step that ended with commanded speeds `commanded` (c_tau w^3).

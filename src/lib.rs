@@ -39,6 +39,7 @@
 pub mod bench;
 pub mod config;
 pub mod control;
+pub mod ident;
 pub mod log;
 pub mod model;
 pub mod msg;

@@ -43,6 +43,31 @@ enum Command {
         /// Only these setups (reference, extended-model, extended-control); default all three.
         #[arg(long = "setup")]
         setups: Vec<String>,
+        /// A model file for the controller (e.g. identified.toml from `identify`): its [vehicle]
+        /// and [model] replace what the controller believes; the plant keeps --config.
+        #[arg(long)]
+        model: Option<PathBuf>,
+    },
+    /// Find what the nominal model misses in flight logs, name the effect, fit it, and write
+    /// report.json, report.md, figures and identified.toml (see docs/identify.md).
+    Identify {
+        /// A flight log (format ../shared/flight-log.md); repeat for several.
+        #[arg(long = "log", required = true)]
+        logs: Vec<PathBuf>,
+        /// The vehicle file ([vehicle] section, overlaid on the embedded thesis hexarotor).
+        #[arg(long)]
+        vehicle: PathBuf,
+        /// Output directory.
+        #[arg(long, default_value = "out/identify")]
+        out: PathBuf,
+        /// Also re-fly this mission (flight1..3 or a mission file) with the plant of --config,
+        /// once with the nominal controller model and once with identified.toml, and add the
+        /// tracking error and energy of both to the report.
+        #[arg(long)]
+        refly: Option<String>,
+        /// Control setup of the re-flight.
+        #[arg(long, default_value = "extended-control")]
+        setup: String,
     },
     /// Measure the cost of a physics + control step and real-time factors.
     Bench {
@@ -115,6 +140,64 @@ fn parse_setups(names: &[String]) -> Result<Vec<Setup>, String> {
         .collect()
 }
 
+/// `tiltsim identify`: the library does the work; this reads the inputs and, with --refly,
+/// flies the mission twice for the closed-loop comparison.
+fn identify(
+    config: &Config,
+    logs: &[PathBuf],
+    vehicle: &std::path::Path,
+    out: &std::path::Path,
+    refly: Option<&str>,
+    setup: &str,
+) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+    let vehicle = config::load(&[vehicle])?.vehicle;
+    let logs = logs
+        .iter()
+        .map(|p| tiltsim::log::FlightLog::read(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    let opts = tiltsim::ident::IdentifyOptions::default();
+    let mut result = tiltsim::ident::run(&logs, &vehicle, &opts, out)?;
+    if let Some(name) = refly {
+        let setup = parse_setups(&[setup.to_string()])?[0];
+        for mission in select_missions(name)? {
+            let before = tiltsim::sim::scenario::fly(config, &mission, setup, None)?.summary;
+            let mut informed = config.clone();
+            config::apply_model_file(&mut informed, &out.join("identified.toml"))?;
+            let after = tiltsim::sim::scenario::fly(&informed, &mission, setup, None)?.summary;
+            result.report.closed_loop = Some(tiltsim::ident::report::ClosedLoop {
+                mission: mission.name.clone(),
+                setup: setup.name().to_string(),
+                rms_position_error_m_before: before.rms_position_error_m,
+                rms_position_error_m_after: after.rms_position_error_m,
+                max_attitude_error_deg_before: before.max_attitude_error_rad.to_degrees(),
+                max_attitude_error_deg_after: after.max_attitude_error_rad.to_degrees(),
+                energy_j_before: before.energy_j,
+                energy_j_after: after.energy_j,
+            });
+        }
+        tiltsim::ident::report::write_report(&result.report, out)?;
+    }
+    println!("{}", result.report.conclusion);
+    for e in &result.report.effects {
+        let params: Vec<String> = e
+            .parameters
+            .iter()
+            .map(|(k, v)| format!("{k} = {v:.5}"))
+            .collect();
+        println!(
+            "  {}{}: {}",
+            e.name,
+            e.rotor.map_or(String::new(), |r| format!(" (rotor {r})")),
+            params.join(", ")
+        );
+    }
+    eprintln!(
+        "report.json, report.md, figures and identified.toml in {}",
+        out.display()
+    );
+    Ok(())
+}
+
 fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
     let config = load_config(&cli.config)?;
     let mut progress = |line: &str| eprintln!("{line}");
@@ -127,7 +210,16 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
             println!("{}", tiltsim::sim::report::summary_markdown(&runs));
             eprintln!("logs and figures in {}", out.display());
         }
-        Command::Scenario { name, out, setups } => {
+        Command::Scenario {
+            name,
+            out,
+            setups,
+            model,
+        } => {
+            let mut config = config;
+            if let Some(m) = &model {
+                config::apply_model_file(&mut config, m)?;
+            }
             let missions = select_missions(&name)?;
             let setups = parse_setups(&setups)?;
             let runs = run_and_write(&config, &missions, &setups, &out, &mut progress)?;
@@ -137,6 +229,13 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
                 out.display()
             );
         }
+        Command::Identify {
+            logs,
+            vehicle,
+            out,
+            refly,
+            setup,
+        } => identify(&config, &logs, &vehicle, &out, refly.as_deref(), &setup)?,
         Command::Bench {
             json,
             seconds,

@@ -28,7 +28,7 @@ const PALETTE: [RGBColor; 6] = [
     RGBColor(140, 86, 75),
 ];
 
-fn register_fonts() {
+pub(crate) fn register_fonts() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // The font is a compile-time constant; failing to parse it would be a build defect.
@@ -60,7 +60,7 @@ fn surface_spans(samples: &[Sample]) -> Vec<(f64, f64)> {
     spans
 }
 
-fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+pub(crate) fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
         (a.min(v), b.max(v))
     });
@@ -71,13 +71,15 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
-struct Panel<'a> {
-    title: &'a str,
-    y_label: &'a str,
-    series: Vec<(String, Vec<(f64, f64)>)>,
+/// One panel of a figure: named series of (t, value) points.
+pub(crate) struct Panel<'a> {
+    pub title: &'a str,
+    pub y_label: &'a str,
+    pub series: Vec<(String, Vec<(f64, f64)>)>,
 }
 
-fn draw_panel<DB: DrawingBackend>(
+/// Draws a time-series panel from t = 0 to `t_end` with the `spans` shaded.
+pub(crate) fn draw_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     panel: &Panel,
     t_end: f64,
@@ -126,6 +128,52 @@ fn draw_panel<DB: DrawingBackend>(
         .border_style(BLACK)
         .label_font(("sans-serif", 12))
         .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(|e| format!("{e:?}"))?;
+    Ok(())
+}
+
+/// Draws a scatter panel: each named series of (x, y) points in its own colour.
+pub(crate) fn draw_scatter<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[(String, Vec<(f64, f64)>)],
+) -> Result<(), String> {
+    let (x0, x1) = range(series.iter().flat_map(|(_, p)| p.iter().map(|q| q.0)));
+    let (y0, y1) = range(series.iter().flat_map(|(_, p)| p.iter().map(|q| q.1)));
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, ("sans-serif", 18))
+        .margin(8)
+        .x_label_area_size(32)
+        .y_label_area_size(64)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(|e| format!("{e:?}"))?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .label_style(("sans-serif", 13))
+        .draw()
+        .map_err(|e| format!("{e:?}"))?;
+    for (k, (name, pts)) in series.iter().enumerate() {
+        let color = PALETTE[k % PALETTE.len()];
+        chart
+            .draw_series(
+                pts.iter()
+                    .map(|p| Circle::new(*p, 2, color.mix(0.5).filled())),
+            )
+            .map_err(|e| format!("{e:?}"))?
+            .label(name.as_str())
+            .legend(move |(x, y)| Circle::new((x + 9, y), 4, color.filled()));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 12))
+        .position(SeriesLabelPosition::UpperLeft)
         .draw()
         .map_err(|e| format!("{e:?}"))?;
     Ok(())

@@ -1,0 +1,788 @@
+//! The candidate library: terms that could explain the residual, each tagged with the effect it
+//! stands for, plus generic terms (a torque bias, and every generic signal on every axis) that
+//! let the selection explain a residual without naming a physical effect.
+//!
+//! A term gives *free* columns (linear coefficients, fitted) and/or a *fixed* column (its
+//! contribution with unit gain, for laws whose size is set by a nonlinear parameter found by
+//! search). Every physical column is computed by the same pure functions as the plant and the
+//! controller (`model::terms`), with unit or trial parameters.
+
+use super::fit::Col;
+use super::residual::FitData;
+use super::signals::Signals;
+use super::smoother::segments;
+use crate::config::{AeroTermsConfig, CeilingConfig, EffectsConfig, GroundEffectLaw};
+use crate::model::Vec3;
+use crate::model::terms::actuator::{backlash, first_order_lag_linear, rate_limited};
+use crate::model::terms::{AeroTerms, TermContext, Wrench};
+
+/// Signals that generic terms and the "unexplained" report use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Signal {
+    VelocityBodyX,
+    VelocityBodyY,
+    VelocityBodyZ,
+    Speed,
+    RateX,
+    RateY,
+    RateZ,
+    MeanSquaredRotorSpeed,
+    MeanTilt,
+    MeanTiltRate,
+    HeightAboveSurface,
+    Altitude,
+    Time,
+    Roll,
+    Pitch,
+    SinYaw,
+    CosYaw,
+    Energy,
+}
+
+impl Signal {
+    pub const ALL: [Signal; 18] = [
+        Signal::VelocityBodyX,
+        Signal::VelocityBodyY,
+        Signal::VelocityBodyZ,
+        Signal::Speed,
+        Signal::RateX,
+        Signal::RateY,
+        Signal::RateZ,
+        Signal::MeanSquaredRotorSpeed,
+        Signal::MeanTilt,
+        Signal::MeanTiltRate,
+        Signal::HeightAboveSurface,
+        Signal::Altitude,
+        Signal::Time,
+        Signal::Roll,
+        Signal::Pitch,
+        Signal::SinYaw,
+        Signal::CosYaw,
+        Signal::Energy,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Signal::VelocityBodyX => "v_x (body)",
+            Signal::VelocityBodyY => "v_y (body)",
+            Signal::VelocityBodyZ => "v_z (body)",
+            Signal::Speed => "speed |v|",
+            Signal::RateX => "omega_x",
+            Signal::RateY => "omega_y",
+            Signal::RateZ => "omega_z",
+            Signal::MeanSquaredRotorSpeed => "mean rotor Omega",
+            Signal::MeanTilt => "mean tilt alpha",
+            Signal::MeanTiltRate => "mean |d alpha / dt|",
+            Signal::HeightAboveSurface => "mean rotor height above surface",
+            Signal::Altitude => "z",
+            Signal::Time => "time",
+            Signal::Roll => "roll",
+            Signal::Pitch => "pitch",
+            Signal::SinYaw => "sin(yaw)",
+            Signal::CosYaw => "cos(yaw)",
+            Signal::Energy => "energy used",
+        }
+    }
+
+    /// Value at sample k of `s`.
+    fn value(self, s: &Signals, k: usize) -> f64 {
+        let r = &s.r_wb[k];
+        let v_b = r.transpose() * s.v_w[k];
+        let rot = nalgebra::Rotation3::from_matrix_unchecked(*r);
+        let (roll, pitch, yaw) = rot.euler_angles();
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+        match self {
+            Signal::VelocityBodyX => v_b.x,
+            Signal::VelocityBodyY => v_b.y,
+            Signal::VelocityBodyZ => v_b.z,
+            Signal::Speed => v_b.norm(),
+            Signal::RateX => s.omega_b[k].x,
+            Signal::RateY => s.omega_b[k].y,
+            Signal::RateZ => s.omega_b[k].z,
+            Signal::MeanSquaredRotorSpeed => mean(s.rotors(&s.omega_sq, k)),
+            Signal::MeanTilt => mean(s.rotors(&s.alpha, k)),
+            Signal::MeanTiltRate => {
+                let (a, b) = (k.saturating_sub(1), (k + 1).min(s.len() - 1));
+                let dt = (s.t[b] - s.t[a]).max(1e-9);
+                let (ra, rb) = (s.rotors(&s.alpha, a), s.rotors(&s.alpha, b));
+                ra.iter()
+                    .zip(rb)
+                    .map(|(x, y)| (y - x).abs() / dt)
+                    .sum::<f64>()
+                    / s.n as f64
+            }
+            Signal::HeightAboveSurface => mean(s.rotors(&s.height, k)).min(10.0),
+            Signal::Altitude => s.p_w[k].z,
+            Signal::Time => s.t[k],
+            Signal::Roll => roll,
+            Signal::Pitch => pitch,
+            Signal::SinYaw => yaw.sin(),
+            Signal::CosYaw => yaw.cos(),
+            Signal::Energy => s.energy_j[k],
+        }
+    }
+}
+
+/// A candidate term.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Term {
+    /// Constant specific-force error on one body axis (accelerometer bias).
+    AccelBias(usize),
+    /// All rotors' c_f off by a factor.
+    ThrustCoefficient,
+    /// Mass off by a factor.
+    Mass,
+    /// One rotor's c_f off by a factor (damaged propeller).
+    RotorThrustLoss(usize),
+    /// CoM offset along one body axis.
+    ComOffset(usize),
+    RotorDrag,
+    BodyDrag,
+    Inflow,
+    /// Cheeseman-Bennett ground law with strength k (nonlinear).
+    GroundCheesemanBennett,
+    /// Sanchez-Cuevas multirotor ground law with body lift K_b (nonlinear).
+    GroundSanchezCuevas,
+    /// Ceiling at an unknown height (nonlinear) with a fitted strength.
+    Ceiling,
+    /// First-order lag of all rotor speeds (nonlinear time constant).
+    MotorLag,
+    /// First-order lag of one tilt servo.
+    TiltLag(usize),
+    /// Rate limit of one tilt servo.
+    TiltRateLimit(usize),
+    /// Backlash of one tilt servo.
+    TiltBacklash(usize),
+    /// Constant tilt error of one arm.
+    TiltBias(usize),
+    /// Thrust falling with the energy drawn (battery sag under command-driven thrust).
+    VoltageSag,
+    /// Generic: constant torque on one body axis.
+    TorqueBias(usize),
+    /// Generic: a signal (centred) on one residual axis.
+    Generic(Signal, usize),
+}
+
+/// A nonlinear parameter: name, unit and search range.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hyper {
+    pub name: &'static str,
+    pub unit: &'static str,
+    pub lo: f64,
+    pub hi: f64,
+    /// Search in log space (positive parameters spanning decades).
+    pub log: bool,
+}
+
+/// A physical parameter of a fitted term.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Param {
+    pub name: String,
+    pub value: f64,
+    pub unit: &'static str,
+}
+
+fn param(name: &str, value: f64, unit: &'static str) -> Param {
+    Param {
+        name: name.to_string(),
+        value,
+        unit,
+    }
+}
+
+const AXIS_LETTER: [&str; 3] = ["x", "y", "z"];
+
+impl Term {
+    /// The effect name reported (from the set), or "generic".
+    pub fn effect(&self) -> &'static str {
+        match self {
+            Term::AccelBias(_) => "accel_bias",
+            Term::ThrustCoefficient => "thrust_coefficient",
+            Term::Mass => "mass",
+            Term::RotorThrustLoss(_) => "rotor_thrust_loss",
+            Term::ComOffset(_) => "com_offset",
+            Term::RotorDrag => "rotor_drag",
+            Term::BodyDrag => "body_drag",
+            Term::Inflow => "inflow",
+            Term::GroundCheesemanBennett | Term::GroundSanchezCuevas => "ground_effect_law",
+            Term::Ceiling => "ceiling_effect",
+            Term::MotorLag => "motor_lag",
+            Term::TiltLag(_) | Term::TiltRateLimit(_) => "tilt_lag",
+            Term::TiltBacklash(_) => "tilt_backlash",
+            Term::TiltBias(_) => "tilt_bias",
+            Term::VoltageSag => "voltage_sag",
+            Term::TorqueBias(_) | Term::Generic(..) => "generic",
+        }
+    }
+
+    pub fn is_generic(&self) -> bool {
+        matches!(self, Term::TorqueBias(_) | Term::Generic(..))
+    }
+
+    /// The rotor (0-based) the term is about, if any.
+    pub fn rotor(&self) -> Option<usize> {
+        match self {
+            Term::RotorThrustLoss(i)
+            | Term::TiltLag(i)
+            | Term::TiltRateLimit(i)
+            | Term::TiltBacklash(i)
+            | Term::TiltBias(i) => Some(*i),
+            _ => None,
+        }
+    }
+
+    /// Which form of the effect (for effects with several).
+    pub fn form(&self) -> Option<&'static str> {
+        match self {
+            Term::GroundCheesemanBennett => Some("cheeseman-bennett"),
+            Term::GroundSanchezCuevas => Some("sanchez-cuevas"),
+            Term::TiltLag(_) => Some("first-order"),
+            Term::TiltRateLimit(_) => Some("rate-limit"),
+            _ => None,
+        }
+    }
+
+    /// A unique label.
+    pub fn label(&self) -> String {
+        match self {
+            Term::AccelBias(a) => format!("accel_bias[{}]", AXIS_LETTER[*a]),
+            Term::ComOffset(a) => format!("com_offset[{}]", AXIS_LETTER[*a]),
+            Term::TorqueBias(a) => format!("constant torque t{}", AXIS_LETTER[*a]),
+            Term::Generic(s, a) => format!("{} ~ {}", super::residual::AXES[*a], s.name()),
+            t => match (t.rotor(), t.form()) {
+                (Some(i), Some(f)) => format!("{}[rotor {}] ({f})", t.effect(), i + 1),
+                (Some(i), None) => format!("{}[rotor {}]", t.effect(), i + 1),
+                (None, Some(f)) => format!("{} ({f})", t.effect()),
+                (None, None) => t.effect().to_string(),
+            },
+        }
+    }
+
+    /// Terms that cannot be in a model together with this one (alternative forms of one effect).
+    pub fn excludes(&self, other: &Term) -> bool {
+        use Term::*;
+        matches!(
+            (self, other),
+            (GroundCheesemanBennett, GroundSanchezCuevas)
+                | (GroundSanchezCuevas, GroundCheesemanBennett)
+        ) || matches!((self, other), (TiltLag(a), TiltRateLimit(b)) | (TiltRateLimit(a), TiltLag(b)) if a == b)
+    }
+
+    /// Whether the term's columns depend on the wind estimate (air-relative velocity).
+    pub fn uses_wind(&self) -> bool {
+        matches!(self, Term::RotorDrag | Term::BodyDrag | Term::Inflow)
+    }
+
+    /// Nonlinear parameters searched for this term.
+    pub fn hyper(&self, data: &FitData) -> Vec<Hyper> {
+        let h = |name, unit, lo, hi, log| Hyper {
+            name,
+            unit,
+            lo,
+            hi,
+            log,
+        };
+        match self {
+            Term::GroundCheesemanBennett => vec![h("strength", "1", 0.1, 4.0, true)],
+            Term::GroundSanchezCuevas => vec![h("body_lift", "1", 0.0, 8.0, false)],
+            Term::Ceiling => {
+                let top = data
+                    .signals
+                    .iter()
+                    .flat_map(|s| s.hub_z.iter().copied())
+                    .fold(f64::NEG_INFINITY, f64::max);
+                let r = data.geom.radius_m;
+                vec![h("height_m", "m", top + 0.5 * r, top + 20.0 * r, true)]
+            }
+            Term::MotorLag | Term::TiltLag(_) => {
+                vec![h("time_constant_s", "s", 0.003, 0.5, true)]
+            }
+            Term::TiltRateLimit(_) => vec![h("rate_limit_rad_s", "rad/s", 0.1, 10.0, true)],
+            Term::TiltBacklash(_) => vec![h("width_rad", "rad", 0.002, 0.25, true)],
+            _ => Vec::new(),
+        }
+    }
+}
+
+/// Columns of a term at the fit points (weighted, like the residual).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TermColumns {
+    /// One column per linear coefficient.
+    pub free: Vec<Col>,
+    /// The contribution with unit gain, if the term's size is set by its nonlinear parameters.
+    pub fixed: Option<Col>,
+}
+
+/// The library over one data set, with per-point quantities computed once.
+pub struct Library<'a> {
+    pub data: &'a FitData<'a>,
+    /// Rotor axes in B per point and rotor (flat).
+    axes: Vec<Vec3>,
+    /// Nominal rotor force (thrust) in B per point.
+    thrust_force_b: Vec<Vec3>,
+    /// Centred generic signals per point.
+    generic: Vec<(Signal, Vec<f64>)>,
+    n: usize,
+    all_tilt: bool,
+    any_surface: bool,
+}
+
+/// The sample at fit point p.
+fn sample<'b>(data: &'b FitData<'b>, p: usize) -> (&'b Signals, usize) {
+    let fp = data.points[p];
+    (&data.signals[fp.log], fp.k)
+}
+
+/// Runs a one-channel filter over a log, restarting at every gap or unusable row: `out[k] =
+/// step(out[k-1], in[k-1], in[k], dt)`.
+fn filter_channel(
+    s: &Signals,
+    input: &[f64],
+    mut step: impl FnMut(f64, f64, f64, f64) -> f64,
+) -> Vec<f64> {
+    let mut out = input.to_vec();
+    for seg in segments(&s.t, &s.usable, 2.5 * s.median_dt()) {
+        for k in seg.start + 1..seg.end {
+            out[k] = step(out[k - 1], input[k - 1], input[k], s.t[k] - s.t[k - 1]);
+        }
+    }
+    out
+}
+
+impl<'a> Library<'a> {
+    pub fn new(data: &'a FitData<'a>) -> Library<'a> {
+        let geom = data.geom;
+        let n = geom.rotor_count();
+        let mut axes = Vec::with_capacity(data.len() * n);
+        let mut thrust_force_b = Vec::with_capacity(data.len());
+        for p in 0..data.len() {
+            let (s, k) = sample(data, p);
+            let alpha = s.rotors(&s.alpha, k);
+            let omega_sq = s.rotors(&s.omega_sq, k);
+            let lambda = s.rotors(&s.lambda, k);
+            let mut f = Vec3::zeros();
+            for i in 0..n {
+                let a = geom.rotor_axis_b(i, alpha[i]);
+                f += a * (geom.c_f * lambda[i] * omega_sq[i].max(0.0));
+                axes.push(a);
+            }
+            thrust_force_b.push(f);
+        }
+        let generic = Signal::ALL
+            .iter()
+            .map(|sig| {
+                let mut v: Vec<f64> = (0..data.len())
+                    .map(|p| {
+                        let (s, k) = sample(data, p);
+                        sig.value(s, k)
+                    })
+                    .collect();
+                let mean = v.iter().sum::<f64>() / v.len().max(1) as f64;
+                v.iter_mut().for_each(|x| *x -= mean);
+                (*sig, v)
+            })
+            .collect();
+        Library {
+            data,
+            axes,
+            thrust_force_b,
+            generic,
+            n,
+            all_tilt: data.signals.iter().all(|s| s.has_tilt),
+            any_surface: data.signals.iter().any(|s| s.has_surface_distance),
+        }
+    }
+
+    /// Every term this data can speak about.
+    pub fn terms(&self) -> Vec<Term> {
+        let mut t = vec![
+            Term::AccelBias(0),
+            Term::AccelBias(1),
+            Term::AccelBias(2),
+            Term::ThrustCoefficient,
+            Term::Mass,
+            Term::ComOffset(0),
+            Term::ComOffset(1),
+            Term::ComOffset(2),
+            Term::RotorDrag,
+            Term::BodyDrag,
+            Term::Inflow,
+            Term::GroundCheesemanBennett,
+            Term::GroundSanchezCuevas,
+            Term::Ceiling,
+            Term::MotorLag,
+            Term::VoltageSag,
+        ];
+        for i in 0..self.n {
+            t.push(Term::RotorThrustLoss(i));
+            if self.all_tilt {
+                t.extend([
+                    Term::TiltBias(i),
+                    Term::TiltLag(i),
+                    Term::TiltRateLimit(i),
+                    Term::TiltBacklash(i),
+                ]);
+            }
+        }
+        for a in 0..3 {
+            t.push(Term::TorqueBias(a));
+        }
+        for (sig, _) in &self.generic {
+            if (*sig == Signal::MeanTilt || *sig == Signal::MeanTiltRate) && !self.all_tilt {
+                continue;
+            }
+            for a in 0..6 {
+                t.push(Term::Generic(*sig, a));
+            }
+        }
+        t
+    }
+
+    /// Whether the logs give heights above a surface (else heights are z above z = 0).
+    pub fn has_surface_distance(&self) -> bool {
+        self.any_surface
+    }
+
+    /// The centred values of a generic signal at the fit points.
+    pub fn signal(&self, sig: Signal) -> &[f64] {
+        self.generic
+            .iter()
+            .find(|(s, _)| *s == sig)
+            .map_or(&[], |(_, v)| v.as_slice())
+    }
+
+    /// Evaluates `f` with the term context of every point; collects a full column.
+    fn per_point(&self, wind_w: &Vec3, f: impl Fn(usize, &TermContext) -> Wrench) -> Col {
+        let geom = self.data.geom;
+        let n = self.n;
+        Col::Full(
+            (0..self.data.len())
+                .map(|p| {
+                    let (s, k) = sample(self.data, p);
+                    let r = &s.r_wb[k];
+                    let ctx = TermContext {
+                        geom,
+                        r_wb: r,
+                        v_air_b: r.transpose() * (s.v_w[k] - wind_w),
+                        omega_b: s.omega_b[k],
+                        omega_sq: s.rotors(&s.omega_sq, k),
+                        axes_b: &self.axes[p * n..(p + 1) * n],
+                        lambda: s.rotors(&s.lambda, k),
+                        height_below_m: s.rotors(&s.height, k),
+                        hub_z_w: s.rotors(&s.hub_z, k),
+                    };
+                    let w = f(p, &ctx);
+                    [
+                        w.force_b.x,
+                        w.force_b.y,
+                        w.force_b.z,
+                        w.torque_b.x,
+                        w.torque_b.y,
+                        w.torque_b.z,
+                    ]
+                })
+                .collect(),
+        )
+    }
+
+    /// Wrench of rotor i with squared speed `omega_sq` and tilt `alpha` at point context `ctx`
+    /// (thrust with lambda, thrust moment and drag torque; eq. 2.6-2.7).
+    fn rotor_wrench(&self, ctx: &TermContext, i: usize, omega_sq: f64, alpha: f64) -> Wrench {
+        let (f, t) = self.data.geom.wrench_column(i, alpha, ctx.lambda[i]);
+        Wrench {
+            force_b: f * omega_sq,
+            torque_b: t * omega_sq,
+        }
+    }
+
+    /// Column of an aerodynamic term with unit coefficient (`set` fills the config).
+    fn aero_column(&self, wind_w: &Vec3, set: impl Fn(&mut AeroTermsConfig)) -> Col {
+        let mut c = EffectsConfig::none().aero;
+        set(&mut c);
+        let terms = AeroTerms::new(&c, self.data.geom);
+        let extra = c.rotor_drag_coefficient != 0.0
+            || c.body_drag_coefficient != 0.0
+            || c.inflow_coefficient != 0.0;
+        self.per_point(wind_w, |_, ctx| {
+            if extra {
+                return terms.extra_wrench(ctx);
+            }
+            let mut w = Wrench::default();
+            for i in 0..ctx.omega_sq.len() {
+                w += ctx.unit_thrust_wrench(i) * (terms.thrust_ratio(i, ctx) - 1.0);
+            }
+            w
+        })
+    }
+
+    /// A term's true-minus-logged actuator wrench, for a per-log filter of the logged series.
+    fn actuator_column(
+        &self,
+        rotor: Option<usize>,
+        filter: impl Fn(&Signals, &[f64]) -> Vec<f64>,
+        tilt: bool,
+    ) -> Col {
+        let n = self.n;
+        // filtered series per log, flat like the signals
+        let filtered: Vec<Vec<f64>> = self
+            .data
+            .signals
+            .iter()
+            .map(|s| {
+                let source = if tilt { &s.alpha } else { &s.omega_sq };
+                let mut out = source.clone();
+                for i in 0..n {
+                    if rotor.is_some_and(|r| r != i) {
+                        continue;
+                    }
+                    let channel: Vec<f64> = (0..s.len()).map(|k| source[k * n + i]).collect();
+                    for (k, x) in filter(s, &channel).into_iter().enumerate() {
+                        out[k * n + i] = x;
+                    }
+                }
+                out
+            })
+            .collect();
+        self.per_point(&Vec3::zeros(), |p, ctx| {
+            let fp = self.data.points[p];
+            let s = &self.data.signals[fp.log];
+            let true_values = s.rotors(&filtered[fp.log], fp.k);
+            let mut w = Wrench::default();
+            for i in 0..n {
+                if rotor.is_some_and(|r| r != i) {
+                    continue;
+                }
+                let (w0, a0) = (ctx.omega_sq[i], s.rotors(&s.alpha, fp.k)[i]);
+                let (w1, a1) = if tilt {
+                    (w0, true_values[i])
+                } else {
+                    (true_values[i], a0)
+                };
+                w += self.rotor_wrench(ctx, i, w1, a1) + self.rotor_wrench(ctx, i, w0, a0) * -1.0;
+            }
+            w
+        })
+    }
+
+    /// The columns of `term` for nonlinear parameters `theta` and wind `wind_w` (weighted).
+    pub fn columns(&self, term: &Term, theta: &[f64], wind_w: &Vec3) -> TermColumns {
+        let w = &self.data.weights;
+        let len = self.data.len();
+        let m = self.data.geom.mass_kg;
+        let free = |c: Col| TermColumns {
+            free: vec![c.weighted(w)],
+            fixed: None,
+        };
+        let fixed = |c: Col| TermColumns {
+            free: Vec::new(),
+            fixed: Some(c.weighted(w)),
+        };
+        let th = |k: usize| theta.get(k).copied().unwrap_or(f64::NAN);
+        match *term {
+            Term::AccelBias(a) => free(Col::Axis(a, vec![m; len])),
+            Term::TorqueBias(a) => free(Col::Axis(3 + a, vec![1.0; len])),
+            Term::Generic(sig, a) => free(Col::Axis(a, self.signal(sig).to_vec())),
+            Term::ThrustCoefficient => free(self.per_point(wind_w, |_, ctx| {
+                let mut w = Wrench::default();
+                for i in 0..ctx.omega_sq.len() {
+                    w += ctx.unit_thrust_wrench(i);
+                }
+                w
+            })),
+            Term::Mass => free(Col::Full(
+                self.thrust_force_b
+                    .iter()
+                    .map(|f| [f.x, f.y, f.z, 0.0, 0.0, 0.0])
+                    .collect(),
+            )),
+            Term::RotorThrustLoss(i) => {
+                free(self.per_point(wind_w, |_, ctx| ctx.unit_thrust_wrench(i)))
+            }
+            Term::ComOffset(a) => {
+                let mut e = Vec3::zeros();
+                e[a] = 1.0;
+                // r_tau = -delta x F = F x delta (rotor positions relative to the CoM move by -delta)
+                free(Col::Full(
+                    self.thrust_force_b
+                        .iter()
+                        .map(|f| {
+                            let t = f.cross(&e);
+                            [0.0, 0.0, 0.0, t.x, t.y, t.z]
+                        })
+                        .collect(),
+                ))
+            }
+            Term::RotorDrag => free(self.aero_column(wind_w, |c| c.rotor_drag_coefficient = 1.0)),
+            Term::BodyDrag => free(self.aero_column(wind_w, |c| c.body_drag_coefficient = 1.0)),
+            Term::Inflow => free(self.aero_column(wind_w, |c| c.inflow_coefficient = 1.0)),
+            Term::GroundCheesemanBennett => fixed(self.aero_column(wind_w, |c| {
+                c.ground_effect = GroundEffectLaw::CheesemanBennett { strength: th(0) }
+            })),
+            Term::GroundSanchezCuevas => fixed(self.aero_column(wind_w, |c| {
+                c.ground_effect = GroundEffectLaw::SanchezCuevas { body_lift: th(0) }
+            })),
+            Term::Ceiling => free(self.aero_column(wind_w, |c| {
+                c.ceiling = Some(CeilingConfig {
+                    height_m: th(0),
+                    strength: 1.0,
+                })
+            })),
+            Term::MotorLag => {
+                let tau = th(0);
+                fixed(self.actuator_column(
+                    None,
+                    |s, x| {
+                        filter_channel(s, x, |y, u0, u1, dt| {
+                            first_order_lag_linear(y, u0, u1, tau, dt)
+                        })
+                    },
+                    false,
+                ))
+            }
+            Term::TiltLag(i) => {
+                let tau = th(0);
+                fixed(self.actuator_column(
+                    Some(i),
+                    |s, x| {
+                        filter_channel(s, x, |y, u0, u1, dt| {
+                            first_order_lag_linear(y, u0, u1, tau, dt)
+                        })
+                    },
+                    true,
+                ))
+            }
+            Term::TiltRateLimit(i) => {
+                let rate = th(0);
+                fixed(self.actuator_column(
+                    Some(i),
+                    |s, x| filter_channel(s, x, |y, _, u1, dt| rate_limited(y, u1, rate, dt)),
+                    true,
+                ))
+            }
+            Term::TiltBacklash(i) => {
+                let width = th(0);
+                fixed(self.actuator_column(
+                    Some(i),
+                    |s, x| filter_channel(s, x, |y, _, u1, _| backlash(y, u1, width)),
+                    true,
+                ))
+            }
+            Term::TiltBias(i) => free(self.per_point(wind_w, |p, ctx| {
+                // d/d alpha_i of rotor i's wrench (eq. 2.6-2.7): thrust direction and drag torque
+                let (s, k) = sample(self.data, p);
+                let alpha = s.rotors(&s.alpha, k)[i];
+                let g = self.data.geom;
+                let da = g.rotor_axis_b_dalpha(i, alpha);
+                let omega_sq = ctx.omega_sq[i].max(0.0);
+                let thrust = da * (g.c_f * ctx.lambda[i] * omega_sq);
+                Wrench {
+                    force_b: thrust,
+                    torque_b: g.rotor_pos_b[i].cross(&thrust)
+                        + da * (g.spin[i] * g.c_tau * omega_sq),
+                }
+            })),
+            Term::VoltageSag => free(self.per_point(wind_w, |p, ctx| {
+                // Omega_true = Omega (1 - kappa E): the change is -E times the full rotor wrench
+                let (s, k) = sample(self.data, p);
+                let alpha = s.rotors(&s.alpha, k);
+                let mut w = Wrench::default();
+                for i in 0..ctx.omega_sq.len() {
+                    w += self.rotor_wrench(ctx, i, ctx.omega_sq[i].max(0.0), alpha[i]);
+                }
+                w * -s.energy_j[k]
+            })),
+        }
+    }
+
+    /// Physical parameters of `term` from its linear coefficients `coef` and nonlinear `theta`.
+    pub fn parameters(&self, term: &Term, coef: &[f64], theta: &[f64]) -> Vec<Param> {
+        let g = self.data.geom;
+        let c = |k: usize| coef.get(k).copied().unwrap_or(f64::NAN);
+        let t = |k: usize| theta.get(k).copied().unwrap_or(f64::NAN);
+        match *term {
+            Term::AccelBias(a) => vec![param(
+                &format!("bias_{}_m_s2", AXIS_LETTER[a]),
+                c(0),
+                "m/s^2",
+            )],
+            Term::TorqueBias(a) => vec![param(
+                &format!("torque_{}_n_m", AXIS_LETTER[a]),
+                c(0),
+                "N m",
+            )],
+            Term::Generic(..) => vec![param("coefficient", c(0), "N or N m per signal unit")],
+            Term::ThrustCoefficient => vec![
+                param("thrust_coefficient", g.c_f * (1.0 + c(0)), "N/(rad/s)^2"),
+                param("factor", 1.0 + c(0), "1"),
+            ],
+            // r_f = f (m / m_true - 1)
+            Term::Mass => vec![param("mass_kg", g.mass_kg / (1.0 + c(0)), "kg")],
+            Term::RotorThrustLoss(_) => vec![
+                param("thrust_factor", 1.0 + c(0), "1"),
+                param("thrust_coefficient", g.c_f * (1.0 + c(0)), "N/(rad/s)^2"),
+            ],
+            Term::ComOffset(a) => vec![param(&format!("{}_m", AXIS_LETTER[a]), c(0), "m")],
+            Term::RotorDrag => vec![param("coefficient", c(0), "N/(rad/s m/s)")],
+            Term::BodyDrag => vec![param("coefficient", c(0), "N s^2/m^2")],
+            Term::Inflow => vec![param("coefficient", c(0), "N/(rad/s m/s)")],
+            Term::GroundCheesemanBennett => vec![param("strength", t(0), "1")],
+            Term::GroundSanchezCuevas => vec![param("body_lift", t(0), "1")],
+            Term::Ceiling => vec![param("height_m", t(0), "m"), param("strength", c(0), "1")],
+            Term::MotorLag | Term::TiltLag(_) => vec![param("time_constant_s", t(0), "s")],
+            Term::TiltRateLimit(_) => vec![param("rate_limit_rad_s", t(0), "rad/s")],
+            Term::TiltBacklash(_) => vec![param("width_rad", t(0), "rad")],
+            Term::TiltBias(_) => vec![param("bias_rad", c(0), "rad")],
+            Term::VoltageSag => vec![param("thrust_loss_per_j", c(0), "1/J")],
+        }
+    }
+
+    /// Sign and magnitude plausibility of a fitted term; `Err` says why not.
+    pub fn plausible(&self, term: &Term, params: &[Param]) -> Result<(), String> {
+        let g = self.data.geom;
+        let v = |k: usize| params.get(k).map_or(f64::NAN, |p| p.value);
+        let within = |x: f64, lo: f64, hi: f64, what: &str| {
+            if x.is_finite() && x >= lo && x <= hi {
+                Ok(())
+            } else {
+                Err(format!(
+                    "{what} = {x:.4} is outside the plausible range [{lo}, {hi}]"
+                ))
+            }
+        };
+        let weight = g.mass_kg * g.gravity;
+        let arm = g.rotor_pos_b.iter().map(|p| p.norm()).fold(0.0, f64::max);
+        let hover_omega = (g.omega_rest()).sqrt();
+        match term {
+            Term::AccelBias(_) => within(v(0).abs(), 0.0, 2.0, "|bias| (m/s^2)"),
+            Term::TorqueBias(_) | Term::Generic(..) => Ok(()),
+            Term::ThrustCoefficient => within(v(1), 0.5, 1.5, "thrust factor"),
+            Term::Mass => within(v(0) / g.mass_kg, 0.5, 2.0, "mass / nominal"),
+            Term::RotorThrustLoss(_) => within(v(0), 0.2, 1.05, "rotor thrust factor"),
+            Term::ComOffset(_) => within(v(0).abs(), 0.0, 0.5 * arm, "|CoM offset| (m)"),
+            // at 5 m/s the drag must stay below the weight, and oppose the motion
+            Term::RotorDrag | Term::Inflow => within(
+                v(0) * hover_omega * 5.0 * g.rotor_count() as f64,
+                0.0,
+                weight,
+                "force at 5 m/s (N)",
+            ),
+            Term::BodyDrag => within(v(0) * 25.0, 0.0, weight, "force at 5 m/s (N)"),
+            Term::GroundCheesemanBennett => within(v(0), 0.1, 4.0, "strength"),
+            Term::GroundSanchezCuevas => within(v(0), 0.0, 8.0, "body lift K_b"),
+            Term::Ceiling => within(v(1), 0.05, 4.0, "strength"),
+            Term::MotorLag | Term::TiltLag(_) => within(v(0), 0.003, 0.5, "time constant (s)"),
+            Term::TiltRateLimit(_) => within(v(0), 0.1, 10.0, "rate limit (rad/s)"),
+            Term::TiltBacklash(_) => within(v(0), 0.002, 0.25, "width (rad)"),
+            Term::TiltBias(_) => within(v(0).abs(), 0.0, 0.35, "|bias| (rad)"),
+            Term::VoltageSag => {
+                let e_max = self
+                    .data
+                    .signals
+                    .iter()
+                    .flat_map(|s| s.energy_j.iter().copied())
+                    .fold(0.0, f64::max);
+                within(v(0) * e_max, 0.0, 0.6, "thrust loss at the end of the log")
+            }
+        }
+    }
+}

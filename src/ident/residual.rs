@@ -1,0 +1,342 @@
+//! The residual body wrench between the measurements and the nominal model, per axis, at the
+//! fit points (every few samples, where a full smoothing window fits in a run of usable rows):
+//!
+//!   r_f = R_c^T ( m D[v_w] + m g e3 - S[R f_model] )      (velocity differentiated), or
+//!   r_f = R_c^T S[ R (m a_meas - f_model) ]                (accelerometer),
+//!   r_tau = J D[omega_b] + S[omega x J omega - tau_model],
+//!
+//! with (f_model, tau_model) of eq. 2.6-2.7 with lambda (5.1) from the logged rotor speeds,
+//! tilts and lambda, and D, S the smoother of [`super::smoother`]. Eq. 2.3 says r = 0 when the
+//! model is right. Units: N and N m, body frame B.
+
+use std::ops::Range;
+
+use super::signals::{AccelerationSource, Signals};
+use super::smoother::{consistent_smoothing_weights, derivative_weights, segments};
+use crate::model::{Geometry, Vec3};
+
+/// Axis names of the residual, in order.
+pub const AXES: [&str; 6] = ["fx", "fy", "fz", "tx", "ty", "tz"];
+
+/// A fit point: sample `k` of log `log`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FitPoint {
+    pub log: usize,
+    pub k: usize,
+}
+
+/// Sensor noise estimated from the raw signals (third differences, median absolute deviation).
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct NoiseEstimate {
+    /// Accelerometer white noise per axis, m/s^2 (None without accelerometer columns).
+    pub accel_m_s2: Option<[f64; 3]>,
+    /// Gyro white noise per axis, rad/s.
+    pub gyro_rad_s: [f64; 3],
+    /// Velocity white noise per axis, m/s.
+    pub velocity_m_s: [f64; 3],
+    /// Noise of the smoothed residual per axis (N, N m): the scale of each axis in the fit.
+    pub residual: [f64; 6],
+}
+
+/// The data the fit works on.
+#[derive(Clone, Debug)]
+pub struct FitData<'a> {
+    pub signals: &'a [Signals],
+    pub geom: &'a Geometry,
+    pub points: Vec<FitPoint>,
+    /// Contiguous blocks of point indices (cross-validation folds).
+    pub blocks: Vec<Range<usize>>,
+    /// (log, first time, last time) of each block.
+    pub block_spans: Vec<(usize, f64, f64)>,
+    /// Residual wrench at each point, physical units.
+    pub y: Vec<[f64; 6]>,
+    /// 1 / noise scale per axis (the fit works in units of noise).
+    pub weights: [f64; 6],
+    pub noise: NoiseEstimate,
+    /// Half width of the smoothing window, samples, and the spacing of fit points.
+    pub half_window: usize,
+    pub stride: usize,
+}
+
+/// How the fit points are laid out.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Layout {
+    /// Half width of the smoothing window, s.
+    pub half_window_s: f64,
+    /// Number of cross-validation blocks over all logs.
+    pub blocks: usize,
+}
+
+/// Robust standard deviation of white noise from third differences: var(x_{k+2} - 3 x_{k+1} +
+/// 3 x_k - x_{k-1}) = 20 sigma^2, and sigma = MAD / 0.6745 for a normal law.
+pub fn white_noise_sigma(x: &[f64]) -> f64 {
+    if x.len() < 5 {
+        return 0.0;
+    }
+    let mut d: Vec<f64> = x
+        .windows(4)
+        .map(|w| (w[3] - 3.0 * w[2] + 3.0 * w[1] - w[0]).abs())
+        .collect();
+    let mid = d.len() / 2;
+    let median = *d.select_nth_unstable_by(mid, f64::total_cmp).1;
+    median / 0.6745 / 20f64.sqrt()
+}
+
+/// Per-axis noise of a vector series within the given segments.
+fn vector_noise(x: &[Vec3], segs: &[Range<usize>]) -> [f64; 3] {
+    let mut out = [0.0; 3];
+    for (a, o) in out.iter_mut().enumerate() {
+        let mut all = Vec::new();
+        for s in segs {
+            let v: Vec<f64> = x[s.clone()].iter().map(|p| p[a]).collect();
+            if v.len() >= 5 {
+                all.push((white_noise_sigma(&v), v.len()));
+            }
+        }
+        let total: usize = all.iter().map(|p| p.1).sum();
+        *o = all
+            .iter()
+            .map(|(s, n)| s * s * *n as f64)
+            .sum::<f64>()
+            .max(0.0)
+            .sqrt()
+            / (total.max(1) as f64).sqrt();
+    }
+    out
+}
+
+/// Lowest noise scale used per axis, as a fraction of m g (force) and m g L (torque), so that a
+/// noise-free log does not give infinite weights.
+const NOISE_FLOOR: f64 = 2e-5;
+
+impl<'a> FitData<'a> {
+    /// Builds the residual at the fit points of every log.
+    pub fn build(signals: &'a [Signals], geom: &'a Geometry, layout: Layout) -> FitData<'a> {
+        let m = geom.mass_kg;
+        let g = geom.gravity;
+        let inertia = geom.inertia;
+        let mut points = Vec::new();
+        let mut y = Vec::new();
+        let mut norms = (Vec::new(), Vec::new());
+        let mut noise_segments = Vec::new();
+        let dt = signals
+            .iter()
+            .map(|s| s.median_dt())
+            .filter(|d| d.is_finite())
+            .fold(f64::INFINITY, f64::min);
+        let half_window = ((layout.half_window_s / dt).round() as usize).clamp(2, 200);
+        let stride = (half_window / 2).max(1);
+        for (li, s) in signals.iter().enumerate() {
+            let segs = segments(&s.t, &s.usable, 2.5 * s.median_dt());
+            // nominal wrench per sample: world-frame force, body torque plus gyroscopic term
+            let mut f_model_w = Vec::with_capacity(s.len());
+            let mut tau_rhs = Vec::with_capacity(s.len());
+            let mut meas_w = Vec::with_capacity(s.len());
+            for k in 0..s.len() {
+                let (f, tau) = geom.body_wrench(
+                    s.rotors(&s.omega_sq, k),
+                    s.rotors(&s.alpha, k),
+                    s.rotors(&s.lambda, k),
+                );
+                let w = s.omega_b[k];
+                f_model_w.push(s.r_wb[k] * f);
+                tau_rhs.push(w.cross(&(inertia * w)) - tau);
+                if let Some(a) = &s.specific_force_b {
+                    meas_w.push(s.r_wb[k] * a[k] * m);
+                }
+            }
+            for seg in &segs {
+                if seg.len() < 2 * half_window + 1 {
+                    continue;
+                }
+                noise_segments.push((li, seg.clone()));
+                let mut c = seg.start + half_window;
+                while c + half_window < seg.end {
+                    let win = c - half_window..c + half_window + 1;
+                    let times = &s.t[win.clone()];
+                    let Some(d) = derivative_weights(times, half_window) else {
+                        c += stride;
+                        continue;
+                    };
+                    let sw = consistent_smoothing_weights(times, half_window, &d);
+                    let mut dv = Vec3::zeros();
+                    let mut dw = Vec3::zeros();
+                    let mut sf = Vec3::zeros();
+                    let mut sm = Vec3::zeros();
+                    let mut st = Vec3::zeros();
+                    for (j, k) in win.clone().enumerate() {
+                        dv += s.v_w[k] * d[j];
+                        dw += s.omega_b[k] * d[j];
+                        sf += f_model_w[k] * sw[j];
+                        st += tau_rhs[k] * sw[j];
+                        if !meas_w.is_empty() {
+                            sm += meas_w[k] * sw[j];
+                        }
+                    }
+                    let measured_w = match s.acceleration {
+                        AccelerationSource::Accelerometer => sm,
+                        AccelerationSource::DifferentiatedVelocity => {
+                            (dv + Vec3::new(0.0, 0.0, g)) * m
+                        }
+                    };
+                    let r_f = s.r_wb[c].transpose() * (measured_w - sf);
+                    let r_t = inertia * dw + st;
+                    y.push([r_f.x, r_f.y, r_f.z, r_t.x, r_t.y, r_t.z]);
+                    points.push(FitPoint { log: li, k: c });
+                    norms.0.push(sw.iter().map(|x| x * x).sum::<f64>().sqrt());
+                    norms.1.push(d.iter().map(|x| x * x).sum::<f64>().sqrt());
+                    c += stride;
+                }
+            }
+        }
+        let noise = estimate_noise(signals, &noise_segments, geom, &norms);
+        let floor_f = NOISE_FLOOR * m * g;
+        let arm = geom
+            .rotor_pos_b
+            .iter()
+            .map(|p| p.norm())
+            .fold(0.0, f64::max)
+            .max(0.1);
+        let weights = std::array::from_fn(|a| {
+            let floor = if a < 3 { floor_f } else { floor_f * arm };
+            1.0 / noise.residual[a].max(floor)
+        });
+        let (blocks, block_spans) = make_blocks(signals, &points, layout.blocks);
+        FitData {
+            signals,
+            geom,
+            points,
+            blocks,
+            block_spans,
+            y,
+            weights,
+            noise,
+            half_window,
+            stride,
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    /// Signals of the log of point p.
+    pub fn log_of(&self, p: usize) -> &Signals {
+        &self.signals[self.points[p].log]
+    }
+
+    /// Total duration covered by the fit points, s.
+    pub fn duration_s(&self) -> f64 {
+        self.block_spans.iter().map(|(_, a, b)| b - a).sum()
+    }
+}
+
+fn estimate_noise(
+    signals: &[Signals],
+    segs: &[(usize, Range<usize>)],
+    geom: &Geometry,
+    norms: &(Vec<f64>, Vec<f64>),
+) -> NoiseEstimate {
+    let per_log = |f: &dyn Fn(&Signals) -> Option<&[Vec3]>| -> Option<[f64; 3]> {
+        let mut acc = [0.0; 3];
+        let mut count = 0usize;
+        for (li, s) in signals.iter().enumerate() {
+            let mine: Vec<Range<usize>> = segs
+                .iter()
+                .filter(|(l, _)| *l == li)
+                .map(|(_, r)| r.clone())
+                .collect();
+            let x = f(s)?;
+            let n: usize = mine.iter().map(|r| r.len()).sum();
+            let sd = vector_noise(x, &mine);
+            for a in 0..3 {
+                acc[a] += sd[a] * sd[a] * n as f64;
+            }
+            count += n;
+        }
+        Some(acc.map(|v| (v / count.max(1) as f64).sqrt()))
+    };
+    let accel = if signals.iter().all(|s| s.specific_force_b.is_some()) {
+        per_log(&|s| s.specific_force_b.as_deref())
+    } else {
+        None
+    };
+    let gyro = per_log(&|s| Some(&s.omega_b)).unwrap_or([0.0; 3]);
+    let velocity = per_log(&|s| Some(&s.v_w)).unwrap_or([0.0; 3]);
+    let median = |v: &[f64]| {
+        let mut v = v.to_vec();
+        if v.is_empty() {
+            return 0.0;
+        }
+        let mid = v.len() / 2;
+        *v.select_nth_unstable_by(mid, f64::total_cmp).1
+    };
+    let (s_norm, d_norm) = (median(&norms.0), median(&norms.1));
+    let m = geom.mass_kg;
+    let j = geom.inertia;
+    let force = |a: usize| match accel {
+        Some(acc) => m * acc[a] * s_norm,
+        None => m * velocity[a] * d_norm,
+    };
+    NoiseEstimate {
+        accel_m_s2: accel,
+        gyro_rad_s: gyro,
+        velocity_m_s: velocity,
+        residual: [
+            force(0),
+            force(1),
+            force(2),
+            j[(0, 0)] * gyro[0] * d_norm,
+            j[(1, 1)] * gyro[1] * d_norm,
+            j[(2, 2)] * gyro[2] * d_norm,
+        ],
+    }
+}
+
+/// Splits the points of each log into contiguous blocks, about `total` over all logs in
+/// proportion to their durations, at least one per log. Returns the point ranges and
+/// (log, first time, last time) of each block.
+fn make_blocks(
+    signals: &[Signals],
+    points: &[FitPoint],
+    total: usize,
+) -> (Vec<Range<usize>>, Vec<(usize, f64, f64)>) {
+    let mut per_log: Vec<Range<usize>> = Vec::new();
+    let mut start = 0;
+    for p in 1..=points.len() {
+        if p == points.len() || points[p].log != points[start].log {
+            per_log.push(start..p);
+            start = p;
+        }
+    }
+    let time = |p: usize| signals[points[p].log].t[points[p].k];
+    let durations: Vec<f64> = per_log
+        .iter()
+        .map(|r| time(r.end - 1) - time(r.start))
+        .collect();
+    let all: f64 = durations.iter().sum::<f64>().max(1e-9);
+    let mut blocks = Vec::new();
+    let mut spans = Vec::new();
+    for (r, d) in per_log.iter().zip(&durations) {
+        let b = ((total as f64 * d / all).round() as usize).clamp(1, r.len().max(1));
+        let (t0, t1) = (time(r.start), time(r.end - 1));
+        let mut first = r.start;
+        for k in 1..=b {
+            let edge = t0 + (t1 - t0) * k as f64 / b as f64;
+            let mut last = first;
+            while last < r.end && (time(last) < edge || k == b) {
+                last += 1;
+            }
+            if last > first {
+                blocks.push(first..last);
+                spans.push((points[first].log, time(first), time(last - 1)));
+            }
+            first = last;
+        }
+    }
+    (blocks, spans)
+}

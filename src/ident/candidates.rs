@@ -8,6 +8,8 @@
 //! controller (`model::terms`), with unit or trial parameters.
 
 use super::fit::Col;
+use std::cell::Cell;
+
 use super::residual::FitData;
 use super::signals::Signals;
 use super::smoother::segments;
@@ -126,16 +128,16 @@ impl Signal {
 /// A candidate term.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Term {
-    /// Constant specific-force error on one body axis (accelerometer bias).
-    AccelBias(usize),
+    /// Constant specific-force error in B (accelerometer bias), three coefficients.
+    AccelBias,
     /// All rotors' c_f off by a factor.
     ThrustCoefficient,
     /// Mass off by a factor.
     Mass,
     /// One rotor's c_f off by a factor (damaged propeller).
     RotorThrustLoss(usize),
-    /// CoM offset along one body axis.
-    ComOffset(usize),
+    /// CoM offset in B, three coefficients.
+    ComOffset,
     RotorDrag,
     BodyDrag,
     Inflow,
@@ -172,6 +174,8 @@ pub struct Hyper {
     pub hi: f64,
     /// Search in log space (positive parameters spanning decades).
     pub log: bool,
+    /// Grid points before the golden-section refinement (more for sharply peaked laws).
+    pub grid: usize,
 }
 
 /// A physical parameter of a fitted term.
@@ -196,11 +200,11 @@ impl Term {
     /// The effect name reported (from the set), or "generic".
     pub fn effect(&self) -> &'static str {
         match self {
-            Term::AccelBias(_) => "accel_bias",
+            Term::AccelBias => "accel_bias",
             Term::ThrustCoefficient => "thrust_coefficient",
             Term::Mass => "mass",
             Term::RotorThrustLoss(_) => "rotor_thrust_loss",
-            Term::ComOffset(_) => "com_offset",
+            Term::ComOffset => "com_offset",
             Term::RotorDrag => "rotor_drag",
             Term::BodyDrag => "body_drag",
             Term::Inflow => "inflow",
@@ -245,8 +249,6 @@ impl Term {
     /// A unique label.
     pub fn label(&self) -> String {
         match self {
-            Term::AccelBias(a) => format!("accel_bias[{}]", AXIS_LETTER[*a]),
-            Term::ComOffset(a) => format!("com_offset[{}]", AXIS_LETTER[*a]),
             Term::TorqueBias(a) => format!("constant torque t{}", AXIS_LETTER[*a]),
             Term::Generic(s, a) => format!("{} ~ {}", super::residual::AXES[*a], s.name()),
             t => match (t.rotor(), t.form()) {
@@ -281,6 +283,7 @@ impl Term {
             lo,
             hi,
             log,
+            grid: 9,
         };
         match self {
             Term::GroundCheesemanBennett => vec![h("strength", "1", 0.1, 4.0, true)],
@@ -297,8 +300,31 @@ impl Term {
             Term::MotorLag | Term::TiltLag(_) => {
                 vec![h("time_constant_s", "s", 0.003, 0.5, true)]
             }
-            Term::TiltRateLimit(_) => vec![h("rate_limit_rad_s", "rad/s", 0.1, 10.0, true)],
+            // the fit is sharply peaked at the true limit (a lower limit accumulates deficits)
+            Term::TiltRateLimit(_) => vec![Hyper {
+                grid: 33,
+                ..h("rate_limit_rad_s", "rad/s", 0.2, 10.0, true)
+            }],
             Term::TiltBacklash(_) => vec![h("width_rad", "rad", 0.002, 0.25, true)],
+            Term::TiltBias(_) => vec![Hyper {
+                grid: 29,
+                ..h("bias_rad", "rad", -0.35, 0.35, false)
+            }],
+            Term::VoltageSag => {
+                let e_max = data
+                    .signals
+                    .iter()
+                    .flat_map(|s| s.energy_j.iter().copied())
+                    .fold(1e-9, f64::max);
+                // relative voltage drop per joule, up to 60 % at the end of the log
+                vec![h(
+                    "relative_sag_per_j",
+                    "1/J",
+                    1e-4 / e_max,
+                    0.6 / e_max,
+                    true,
+                )]
+            }
             _ => Vec::new(),
         }
     }
@@ -316,15 +342,17 @@ pub struct TermColumns {
 /// The library over one data set, with per-point quantities computed once.
 pub struct Library<'a> {
     pub data: &'a FitData<'a>,
-    /// Rotor axes in B per point and rotor (flat).
-    axes: Vec<Vec3>,
-    /// Nominal rotor force (thrust) in B per point.
-    thrust_force_b: Vec<Vec3>,
+    /// Rotor axes in B per log, sample and rotor (flat like the signals).
+    axes: Vec<Vec<Vec3>>,
     /// Centred generic signals per point.
     generic: Vec<(Signal, Vec<f64>)>,
     n: usize,
     all_tilt: bool,
     any_surface: bool,
+    /// Whether columns are smoothed over the window like the residual (the default), or only
+    /// evaluated at the window centre (a cheap approximation for searching nonlinear
+    /// parameters; the selected value is then refined and scored with smoothed columns).
+    smoothed: Cell<bool>,
 }
 
 /// The sample at fit point p.
@@ -353,21 +381,15 @@ impl<'a> Library<'a> {
     pub fn new(data: &'a FitData<'a>) -> Library<'a> {
         let geom = data.geom;
         let n = geom.rotor_count();
-        let mut axes = Vec::with_capacity(data.len() * n);
-        let mut thrust_force_b = Vec::with_capacity(data.len());
-        for p in 0..data.len() {
-            let (s, k) = sample(data, p);
-            let alpha = s.rotors(&s.alpha, k);
-            let omega_sq = s.rotors(&s.omega_sq, k);
-            let lambda = s.rotors(&s.lambda, k);
-            let mut f = Vec3::zeros();
-            for i in 0..n {
-                let a = geom.rotor_axis_b(i, alpha[i]);
-                f += a * (geom.c_f * lambda[i] * omega_sq[i].max(0.0));
-                axes.push(a);
-            }
-            thrust_force_b.push(f);
-        }
+        let axes = data
+            .signals
+            .iter()
+            .map(|s| {
+                (0..s.len() * n)
+                    .map(|j| geom.rotor_axis_b(j % n, s.alpha[j]))
+                    .collect()
+            })
+            .collect();
         let generic = Signal::ALL
             .iter()
             .map(|sig| {
@@ -385,9 +407,9 @@ impl<'a> Library<'a> {
         Library {
             data,
             axes,
-            thrust_force_b,
             generic,
             n,
+            smoothed: Cell::new(true),
             all_tilt: data.signals.iter().all(|s| s.has_tilt),
             any_surface: data.signals.iter().any(|s| s.has_surface_distance),
         }
@@ -396,14 +418,10 @@ impl<'a> Library<'a> {
     /// Every term this data can speak about.
     pub fn terms(&self) -> Vec<Term> {
         let mut t = vec![
-            Term::AccelBias(0),
-            Term::AccelBias(1),
-            Term::AccelBias(2),
+            Term::AccelBias,
             Term::ThrustCoefficient,
             Term::Mass,
-            Term::ComOffset(0),
-            Term::ComOffset(1),
-            Term::ComOffset(2),
+            Term::ComOffset,
             Term::RotorDrag,
             Term::BodyDrag,
             Term::Inflow,
@@ -438,6 +456,25 @@ impl<'a> Library<'a> {
         t
     }
 
+    pub fn is_smoothed(&self) -> bool {
+        self.smoothed.get()
+    }
+
+    /// Switches between smoothed columns (true, the default) and centre-only columns (false).
+    pub fn set_smoothed(&self, smoothed: bool) {
+        self.smoothed.set(smoothed);
+    }
+
+    /// The wrench given per sample of point p's window, smoothed like the residual, or only at
+    /// the centre when searching.
+    fn window_eval(&self, p: usize, mut at: impl FnMut(usize) -> [f64; 6]) -> [f64; 6] {
+        if self.smoothed.get() {
+            self.data.smooth_wrench(p, at)
+        } else {
+            at(self.data.points[p].k)
+        }
+    }
+
     /// Whether the logs give heights above a surface (else heights are z above z = 0).
     pub fn has_surface_distance(&self) -> bool {
         self.any_surface
@@ -451,38 +488,50 @@ impl<'a> Library<'a> {
             .map_or(&[], |(_, v)| v.as_slice())
     }
 
-    /// Evaluates `f` with the term context of every point; collects a full column.
-    fn per_point(&self, wind_w: &Vec3, f: impl Fn(usize, &TermContext) -> Wrench) -> Col {
+    /// A column from a body wrench `f(signals, sample, context)` per sample, smoothed over each
+    /// point's window exactly like the residual (so that the model compares like with like).
+    fn per_point(&self, wind_w: &Vec3, f: impl Fn(&Signals, usize, &TermContext) -> Wrench) -> Col {
         let geom = self.data.geom;
         let n = self.n;
         Col::Full(
             (0..self.data.len())
                 .map(|p| {
-                    let (s, k) = sample(self.data, p);
-                    let r = &s.r_wb[k];
-                    let ctx = TermContext {
-                        geom,
-                        r_wb: r,
-                        v_air_b: r.transpose() * (s.v_w[k] - wind_w),
-                        omega_b: s.omega_b[k],
-                        omega_sq: s.rotors(&s.omega_sq, k),
-                        axes_b: &self.axes[p * n..(p + 1) * n],
-                        lambda: s.rotors(&s.lambda, k),
-                        height_below_m: s.rotors(&s.height, k),
-                        hub_z_w: s.rotors(&s.hub_z, k),
-                    };
-                    let w = f(p, &ctx);
-                    [
-                        w.force_b.x,
-                        w.force_b.y,
-                        w.force_b.z,
-                        w.torque_b.x,
-                        w.torque_b.y,
-                        w.torque_b.z,
-                    ]
+                    let fp = self.data.points[p];
+                    let s = &self.data.signals[fp.log];
+                    let axes = &self.axes[fp.log];
+                    self.window_eval(p, |k| {
+                        let r = &s.r_wb[k];
+                        let ctx = TermContext {
+                            geom,
+                            r_wb: r,
+                            v_air_b: r.transpose() * (s.v_w[k] - wind_w),
+                            omega_b: s.omega_b[k],
+                            omega_sq: s.rotors(&s.omega_sq, k),
+                            axes_b: &axes[k * n..(k + 1) * n],
+                            lambda: s.rotors(&s.lambda, k),
+                            height_below_m: s.rotors(&s.height, k),
+                            hub_z_w: s.rotors(&s.hub_z, k),
+                        };
+                        let w = f(s, k, &ctx);
+                        [
+                            w.force_b.x,
+                            w.force_b.y,
+                            w.force_b.z,
+                            w.torque_b.x,
+                            w.torque_b.y,
+                            w.torque_b.z,
+                        ]
+                    })
                 })
                 .collect(),
         )
+    }
+
+    /// Nominal thrust force of all rotors in B (eq. 2.6 with lambda).
+    fn thrust_force(ctx: &TermContext) -> Vec3 {
+        (0..ctx.omega_sq.len())
+            .map(|i| ctx.unit_thrust_wrench(i).force_b)
+            .sum()
     }
 
     /// Wrench of rotor i with squared speed `omega_sq` and tilt `alpha` at point context `ctx`
@@ -503,7 +552,7 @@ impl<'a> Library<'a> {
         let extra = c.rotor_drag_coefficient != 0.0
             || c.body_drag_coefficient != 0.0
             || c.inflow_coefficient != 0.0;
-        self.per_point(wind_w, |_, ctx| {
+        self.per_point(wind_w, |_, _, ctx| {
             if extra {
                 return terms.extra_wrench(ctx);
             }
@@ -515,7 +564,9 @@ impl<'a> Library<'a> {
         })
     }
 
-    /// A term's true-minus-logged actuator wrench, for a per-log filter of the logged series.
+    /// A term's true-minus-logged actuator wrench for a per-log filter of the logged series
+    /// (squared speeds, or tilts when `tilt`), smoothed over each point's window like the
+    /// residual: actuator deficits come in bursts as short as the window.
     fn actuator_column(
         &self,
         rotor: Option<usize>,
@@ -523,45 +574,54 @@ impl<'a> Library<'a> {
         tilt: bool,
     ) -> Col {
         let n = self.n;
-        // filtered series per log, flat like the signals
-        let filtered: Vec<Vec<f64>> = self
+        let geom = self.data.geom;
+        let rotors: Vec<usize> = (0..n).filter(|i| rotor.is_none_or(|r| r == *i)).collect();
+        // filtered channels per log: [log][rotor index in `rotors`][sample]
+        let filtered: Vec<Vec<Vec<f64>>> = self
             .data
             .signals
             .iter()
             .map(|s| {
                 let source = if tilt { &s.alpha } else { &s.omega_sq };
-                let mut out = source.clone();
-                for i in 0..n {
-                    if rotor.is_some_and(|r| r != i) {
-                        continue;
-                    }
-                    let channel: Vec<f64> = (0..s.len()).map(|k| source[k * n + i]).collect();
-                    for (k, x) in filter(s, &channel).into_iter().enumerate() {
-                        out[k * n + i] = x;
-                    }
-                }
-                out
+                rotors
+                    .iter()
+                    .map(|i| {
+                        let channel: Vec<f64> = (0..s.len()).map(|k| source[k * n + i]).collect();
+                        filter(s, &channel)
+                    })
+                    .collect()
             })
             .collect();
-        self.per_point(&Vec3::zeros(), |p, ctx| {
-            let fp = self.data.points[p];
-            let s = &self.data.signals[fp.log];
-            let true_values = s.rotors(&filtered[fp.log], fp.k);
-            let mut w = Wrench::default();
-            for i in 0..n {
-                if rotor.is_some_and(|r| r != i) {
-                    continue;
-                }
-                let (w0, a0) = (ctx.omega_sq[i], s.rotors(&s.alpha, fp.k)[i]);
-                let (w1, a1) = if tilt {
-                    (w0, true_values[i])
-                } else {
-                    (true_values[i], a0)
-                };
-                w += self.rotor_wrench(ctx, i, w1, a1) + self.rotor_wrench(ctx, i, w0, a0) * -1.0;
-            }
-            w
-        })
+        let rotor_wrench = |i: usize, omega_sq: f64, alpha: f64, lambda: f64| {
+            let (f, t) = geom.wrench_column(i, alpha, lambda);
+            [f.x, f.y, f.z, t.x, t.y, t.z].map(|x| x * omega_sq.max(0.0))
+        };
+        Col::Full(
+            (0..self.data.len())
+                .map(|p| {
+                    let fp = self.data.points[p];
+                    let s = &self.data.signals[fp.log];
+                    self.window_eval(p, |k| {
+                        let mut w = [0.0; 6];
+                        for (ri, &i) in rotors.iter().enumerate() {
+                            let (w0, a0, l) = (
+                                s.omega_sq[k * n + i],
+                                s.alpha[k * n + i],
+                                s.lambda[k * n + i],
+                            );
+                            let x = filtered[fp.log][ri][k];
+                            let (w1, a1) = if tilt { (w0, x) } else { (x, a0) };
+                            let new = rotor_wrench(i, w1, a1, l);
+                            let old = rotor_wrench(i, w0, a0, l);
+                            for a in 0..6 {
+                                w[a] += new[a] - old[a];
+                            }
+                        }
+                        w
+                    })
+                })
+                .collect(),
+        )
     }
 
     /// The columns of `term` for nonlinear parameters `theta` and wind `wind_w` (weighted).
@@ -579,39 +639,52 @@ impl<'a> Library<'a> {
         };
         let th = |k: usize| theta.get(k).copied().unwrap_or(f64::NAN);
         match *term {
-            Term::AccelBias(a) => free(Col::Axis(a, vec![m; len])),
+            Term::AccelBias => TermColumns {
+                // a constant specific force in B, m b (smoothed like the residual)
+                free: (0..3)
+                    .map(|a| {
+                        let mut e = Vec3::zeros();
+                        e[a] = m;
+                        self.per_point(wind_w, |_, _, _| Wrench {
+                            force_b: e,
+                            torque_b: Vec3::zeros(),
+                        })
+                        .weighted(w)
+                    })
+                    .collect(),
+                fixed: None,
+            },
             Term::TorqueBias(a) => free(Col::Axis(3 + a, vec![1.0; len])),
             Term::Generic(sig, a) => free(Col::Axis(a, self.signal(sig).to_vec())),
-            Term::ThrustCoefficient => free(self.per_point(wind_w, |_, ctx| {
+            Term::ThrustCoefficient => free(self.per_point(wind_w, |_, _, ctx| {
                 let mut w = Wrench::default();
                 for i in 0..ctx.omega_sq.len() {
                     w += ctx.unit_thrust_wrench(i);
                 }
                 w
             })),
-            Term::Mass => free(Col::Full(
-                self.thrust_force_b
-                    .iter()
-                    .map(|f| [f.x, f.y, f.z, 0.0, 0.0, 0.0])
-                    .collect(),
-            )),
+            Term::Mass => free(self.per_point(wind_w, |_, _, ctx| Wrench {
+                force_b: Self::thrust_force(ctx),
+                torque_b: Vec3::zeros(),
+            })),
             Term::RotorThrustLoss(i) => {
-                free(self.per_point(wind_w, |_, ctx| ctx.unit_thrust_wrench(i)))
+                free(self.per_point(wind_w, |_, _, ctx| ctx.unit_thrust_wrench(i)))
             }
-            Term::ComOffset(a) => {
-                let mut e = Vec3::zeros();
-                e[a] = 1.0;
+            Term::ComOffset => TermColumns {
                 // r_tau = -delta x F = F x delta (rotor positions relative to the CoM move by -delta)
-                free(Col::Full(
-                    self.thrust_force_b
-                        .iter()
-                        .map(|f| {
-                            let t = f.cross(&e);
-                            [0.0, 0.0, 0.0, t.x, t.y, t.z]
+                free: (0..3)
+                    .map(|a| {
+                        let mut e = Vec3::zeros();
+                        e[a] = 1.0;
+                        self.per_point(wind_w, |_, _, ctx| Wrench {
+                            force_b: Vec3::zeros(),
+                            torque_b: Self::thrust_force(ctx).cross(&e),
                         })
-                        .collect(),
-                ))
-            }
+                        .weighted(w)
+                    })
+                    .collect(),
+                fixed: None,
+            },
             Term::RotorDrag => free(self.aero_column(wind_w, |c| c.rotor_drag_coefficient = 1.0)),
             Term::BodyDrag => free(self.aero_column(wind_w, |c| c.body_drag_coefficient = 1.0)),
             Term::Inflow => free(self.aero_column(wind_w, |c| c.inflow_coefficient = 1.0)),
@@ -667,30 +740,30 @@ impl<'a> Library<'a> {
                     true,
                 ))
             }
-            Term::TiltBias(i) => free(self.per_point(wind_w, |p, ctx| {
-                // d/d alpha_i of rotor i's wrench (eq. 2.6-2.7): thrust direction and drag torque
-                let (s, k) = sample(self.data, p);
-                let alpha = s.rotors(&s.alpha, k)[i];
-                let g = self.data.geom;
-                let da = g.rotor_axis_b_dalpha(i, alpha);
-                let omega_sq = ctx.omega_sq[i].max(0.0);
-                let thrust = da * (g.c_f * ctx.lambda[i] * omega_sq);
-                Wrench {
-                    force_b: thrust,
-                    torque_b: g.rotor_pos_b[i].cross(&thrust)
-                        + da * (g.spin[i] * g.c_tau * omega_sq),
-                }
-            })),
-            Term::VoltageSag => free(self.per_point(wind_w, |p, ctx| {
-                // Omega_true = Omega (1 - kappa E): the change is -E times the full rotor wrench
-                let (s, k) = sample(self.data, p);
-                let alpha = s.rotors(&s.alpha, k);
-                let mut w = Wrench::default();
-                for i in 0..ctx.omega_sq.len() {
-                    w += self.rotor_wrench(ctx, i, ctx.omega_sq[i].max(0.0), alpha[i]);
-                }
-                w * -s.energy_j[k]
-            })),
+            Term::TiltBias(i) => {
+                // exact: rotor i's wrench (eq. 2.6-2.7) at alpha + b minus at alpha
+                let b = th(0);
+                fixed(self.per_point(wind_w, |s, k, ctx| {
+                    let alpha = s.rotors(&s.alpha, k)[i];
+                    let omega_sq = ctx.omega_sq[i].max(0.0);
+                    self.rotor_wrench(ctx, i, omega_sq, alpha + b)
+                        + self.rotor_wrench(ctx, i, omega_sq, alpha) * -1.0
+                }))
+            }
+            Term::VoltageSag => {
+                // exact: Omega_true = Omega (1 - sigma E)^2 with sigma = sag / V_nom, i.e. the full
+                // rotor wrench times ((1 - sigma E)^2 - 1)
+                let sigma = th(0);
+                fixed(self.per_point(wind_w, |s, k, ctx| {
+                    let alpha = s.rotors(&s.alpha, k);
+                    let factor = (1.0 - sigma * s.energy_j[k]).max(0.0).powi(2) - 1.0;
+                    let mut w = Wrench::default();
+                    for i in 0..ctx.omega_sq.len() {
+                        w += self.rotor_wrench(ctx, i, ctx.omega_sq[i].max(0.0), alpha[i]);
+                    }
+                    w * factor
+                }))
+            }
         }
     }
 
@@ -700,11 +773,9 @@ impl<'a> Library<'a> {
         let c = |k: usize| coef.get(k).copied().unwrap_or(f64::NAN);
         let t = |k: usize| theta.get(k).copied().unwrap_or(f64::NAN);
         match *term {
-            Term::AccelBias(a) => vec![param(
-                &format!("bias_{}_m_s2", AXIS_LETTER[a]),
-                c(0),
-                "m/s^2",
-            )],
+            Term::AccelBias => (0..3)
+                .map(|a| param(&format!("bias_{}_m_s2", AXIS_LETTER[a]), c(a), "m/s^2"))
+                .collect(),
             Term::TorqueBias(a) => vec![param(
                 &format!("torque_{}_n_m", AXIS_LETTER[a]),
                 c(0),
@@ -721,7 +792,9 @@ impl<'a> Library<'a> {
                 param("thrust_factor", 1.0 + c(0), "1"),
                 param("thrust_coefficient", g.c_f * (1.0 + c(0)), "N/(rad/s)^2"),
             ],
-            Term::ComOffset(a) => vec![param(&format!("{}_m", AXIS_LETTER[a]), c(0), "m")],
+            Term::ComOffset => (0..3)
+                .map(|a| param(&format!("{}_m", AXIS_LETTER[a]), c(a), "m"))
+                .collect(),
             Term::RotorDrag => vec![param("coefficient", c(0), "N/(rad/s m/s)")],
             Term::BodyDrag => vec![param("coefficient", c(0), "N s^2/m^2")],
             Term::Inflow => vec![param("coefficient", c(0), "N/(rad/s m/s)")],
@@ -731,8 +804,11 @@ impl<'a> Library<'a> {
             Term::MotorLag | Term::TiltLag(_) => vec![param("time_constant_s", t(0), "s")],
             Term::TiltRateLimit(_) => vec![param("rate_limit_rad_s", t(0), "rad/s")],
             Term::TiltBacklash(_) => vec![param("width_rad", t(0), "rad")],
-            Term::TiltBias(_) => vec![param("bias_rad", c(0), "rad")],
-            Term::VoltageSag => vec![param("thrust_loss_per_j", c(0), "1/J")],
+            Term::TiltBias(_) => vec![param("bias_rad", t(0), "rad")],
+            Term::VoltageSag => vec![
+                param("relative_sag_per_j", t(0), "1/J"),
+                param("thrust_loss_per_j", 2.0 * t(0), "1/J"),
+            ],
         }
     }
 
@@ -753,12 +829,18 @@ impl<'a> Library<'a> {
         let arm = g.rotor_pos_b.iter().map(|p| p.norm()).fold(0.0, f64::max);
         let hover_omega = (g.omega_rest()).sqrt();
         match term {
-            Term::AccelBias(_) => within(v(0).abs(), 0.0, 2.0, "|bias| (m/s^2)"),
+            Term::AccelBias => {
+                let norm = (v(0).powi(2) + v(1).powi(2) + v(2).powi(2)).sqrt();
+                within(norm, 0.0, 2.0, "|bias| (m/s^2)")
+            }
             Term::TorqueBias(_) | Term::Generic(..) => Ok(()),
             Term::ThrustCoefficient => within(v(1), 0.5, 1.5, "thrust factor"),
             Term::Mass => within(v(0) / g.mass_kg, 0.5, 2.0, "mass / nominal"),
             Term::RotorThrustLoss(_) => within(v(0), 0.2, 1.05, "rotor thrust factor"),
-            Term::ComOffset(_) => within(v(0).abs(), 0.0, 0.5 * arm, "|CoM offset| (m)"),
+            Term::ComOffset => {
+                let norm = (v(0).powi(2) + v(1).powi(2) + v(2).powi(2)).sqrt();
+                within(norm, 0.0, 0.5 * arm, "|CoM offset| (m)")
+            }
             // at 5 m/s the drag must stay below the weight, and oppose the motion
             Term::RotorDrag | Term::Inflow => within(
                 v(0) * hover_omega * 5.0 * g.rotor_count() as f64,
@@ -781,7 +863,12 @@ impl<'a> Library<'a> {
                     .iter()
                     .flat_map(|s| s.energy_j.iter().copied())
                     .fold(0.0, f64::max);
-                within(v(0) * e_max, 0.0, 0.6, "thrust loss at the end of the log")
+                within(
+                    v(0) * e_max,
+                    0.0,
+                    0.6,
+                    "relative voltage drop at the end of the log",
+                )
             }
         }
     }

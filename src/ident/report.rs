@@ -365,8 +365,16 @@ pub fn identified_model(id: &Identification) -> (VehicleConfig, EffectsConfig) {
         match f.term {
             Term::ThrustCoefficient => v.thrust_coefficient = param(f, 0),
             Term::Mass => v.mass_kg = param(f, 0),
-            Term::ComOffset(a) => v.com_offset_m[a] += param(f, 0),
-            Term::AccelBias(a) => e.imu.accel_bias_m_s2[a] = param(f, 0),
+            Term::ComOffset => {
+                for a in 0..3 {
+                    v.com_offset_m[a] += param(f, a);
+                }
+            }
+            Term::AccelBias => {
+                for a in 0..3 {
+                    e.imu.accel_bias_m_s2[a] = param(f, a);
+                }
+            }
             Term::RotorThrustLoss(i) => {
                 if e.aero.rotor_thrust_factors.len() != n {
                     e.aero.rotor_thrust_factors = vec![1.0; n];
@@ -410,7 +418,7 @@ pub fn identified_model(id: &Identification) -> (VehicleConfig, EffectsConfig) {
                 e.tilt_servo.bias_rad = param(f, 0);
             }
             Term::VoltageSag => {
-                e.battery.sag_v_per_j = param(f, 0) * ASSUMED_NOMINAL_VOLTAGE_V / 2.0;
+                e.battery.sag_v_per_j = param(f, 0) * ASSUMED_NOMINAL_VOLTAGE_V;
                 e.battery.nominal_voltage_v = ASSUMED_NOMINAL_VOLTAGE_V;
             }
             Term::TorqueBias(_) | Term::Generic(..) => {}

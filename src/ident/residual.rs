@@ -56,6 +56,9 @@ pub struct FitData<'a> {
     /// Half width of the smoothing window, samples, and the spacing of fit points.
     pub half_window: usize,
     pub stride: usize,
+    /// Smoothing weights S of each point's window (2 half_window + 1 per point, flat), for
+    /// columns that must be smoothed like the residual (bursty actuator terms).
+    pub smoothing: Vec<f64>,
 }
 
 /// How the fit points are laid out.
@@ -118,6 +121,7 @@ impl<'a> FitData<'a> {
         let mut points = Vec::new();
         let mut y = Vec::new();
         let mut norms = (Vec::new(), Vec::new());
+        let mut smoothing = Vec::new();
         let mut noise_segments = Vec::new();
         let dt = signals
             .iter()
@@ -184,6 +188,7 @@ impl<'a> FitData<'a> {
                     y.push([r_f.x, r_f.y, r_f.z, r_t.x, r_t.y, r_t.z]);
                     points.push(FitPoint { log: li, k: c });
                     norms.0.push(sw.iter().map(|x| x * x).sum::<f64>().sqrt());
+                    smoothing.extend_from_slice(&sw);
                     norms.1.push(d.iter().map(|x| x * x).sum::<f64>().sqrt());
                     c += stride;
                 }
@@ -213,6 +218,7 @@ impl<'a> FitData<'a> {
             noise,
             half_window,
             stride,
+            smoothing,
         }
     }
 
@@ -227,6 +233,32 @@ impl<'a> FitData<'a> {
     /// Signals of the log of point p.
     pub fn log_of(&self, p: usize) -> &Signals {
         &self.signals[self.points[p].log]
+    }
+
+    /// The window of point p: (sample indices, smoothing weights).
+    pub fn window(&self, p: usize) -> (std::ops::Range<usize>, &[f64]) {
+        let w = 2 * self.half_window + 1;
+        let c = self.points[p].k;
+        (
+            c - self.half_window..c + self.half_window + 1,
+            &self.smoothing[p * w..(p + 1) * w],
+        )
+    }
+
+    /// S applied to a body wrench given per sample of point p's window, consistently with the
+    /// residual: forces rotated to W, smoothed and rotated back by R_c^T; torques smoothed in B.
+    pub fn smooth_wrench(&self, p: usize, mut at: impl FnMut(usize) -> [f64; 6]) -> [f64; 6] {
+        let s = self.log_of(p);
+        let (win, weights) = self.window(p);
+        let mut f_w = Vec3::zeros();
+        let mut t_b = Vec3::zeros();
+        for (k, wk) in win.zip(weights) {
+            let x = at(k);
+            f_w += s.r_wb[k] * Vec3::new(x[0], x[1], x[2]) * *wk;
+            t_b += Vec3::new(x[3], x[4], x[5]) * *wk;
+        }
+        let f_b = s.r_wb[self.points[p].k].transpose() * f_w;
+        [f_b.x, f_b.y, f_b.z, t_b.x, t_b.y, t_b.z]
     }
 
     /// Total duration covered by the fit points, s.

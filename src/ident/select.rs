@@ -39,9 +39,13 @@ pub const NAMED_PREFERENCE: f64 = 0.95;
 pub const AMBIGUITY: f64 = 0.9;
 /// Most terms in a model.
 pub const MAX_TERMS: usize = 8;
-/// Grid points of a nonlinear search before the golden-section refinement.
-const GRID: usize = 9;
+/// Golden-section steps after the grid of a nonlinear search (centre-only columns), and then
+/// with smoothed columns in a narrower bracket.
 const GOLDEN_STEPS: usize = 14;
+const REFINE_STEPS: usize = 7;
+/// A nonlinear parameter this close to its search limit (fraction of the range, in the search
+/// coordinate) is not trusted: the optimum may lie outside.
+const EDGE: f64 = 0.01;
 
 /// A term in a model with its nonlinear parameters.
 #[derive(Clone, Debug, PartialEq)]
@@ -188,11 +192,14 @@ impl<'a> Scorer<'a> {
             return self.lib.columns(&s.term, &s.theta, wind);
         }
         let k = (s.term, key(&s.theta, wind, uses));
+        if !self.lib.is_smoothed() {
+            return self.lib.columns(&s.term, &s.theta, wind);
+        }
         if let Some(c) = self.cache.get(&k) {
             return c.clone();
         }
         let c = self.lib.columns(&s.term, &s.theta, wind);
-        if !s.term.is_generic() {
+        if !s.term.is_generic() && self.lib.is_smoothed() {
             self.cache.insert(k, c.clone());
         }
         c
@@ -272,23 +279,28 @@ impl<'a> Scorer<'a> {
                 skip,
             )
         };
-        if let Some(c) = around.and_then(|a| a.first()) {
-            let span = (hi - lo) / (GRID - 1) as f64;
-            let x = to(*c);
-            lo = (x - span).max(lo);
-            hi = (x + span).min(hi);
+        let grid_n = h.grid.max(3);
+        let span = (hi - lo) / (grid_n - 1) as f64;
+        let (range_lo, range_hi) = (lo, hi);
+        let x = if let Some(c) = around.and_then(|a| a.first()) {
+            to(*c)
         } else {
-            let grid: Vec<f64> = (0..GRID)
-                .map(|k| lo + (hi - lo) * k as f64 / (GRID - 1) as f64)
-                .collect();
+            // search with centre-only columns (cheap), then refine below with smoothed ones
+            self.lib.set_smoothed(false);
+            let grid: Vec<f64> = (0..grid_n).map(|k| lo + span * k as f64).collect();
             let values: Vec<f64> = grid.iter().map(|x| objective(*x, self)).collect();
-            let best = (0..GRID)
+            let best = (0..grid_n)
                 .min_by(|a, b| values[*a].total_cmp(&values[*b]))
                 .unwrap_or(0);
             lo = grid[best.saturating_sub(1)];
-            hi = grid[(best + 1).min(GRID - 1)];
-        }
-        let (x, _) = golden_section(&mut |x| objective(x, self), lo, hi, GOLDEN_STEPS);
+            hi = grid[(best + 1).min(grid_n - 1)];
+            let (x, _) = golden_section(&mut |x| objective(x, self), lo, hi, GOLDEN_STEPS);
+            self.lib.set_smoothed(true);
+            x
+        };
+        let half = if around.is_some() { span } else { 0.25 * span };
+        let (lo, hi) = ((x - half).max(range_lo), (x + half).min(range_hi));
+        let (x, _) = golden_section(&mut |x| objective(x, self), lo, hi, REFINE_STEPS);
         vec![from(x)]
     }
 
@@ -302,7 +314,7 @@ impl<'a> Scorer<'a> {
                 self.fitted(&trial, skip)
             },
             &[start.x, start.y],
-            if m.wind_w.is_some() { 0.3 } else { 2.0 },
+            if m.wind_w.is_some() { 0.1 } else { 2.0 },
             iterations,
         );
         Vec3::new(best[0], best[1], 0.0)
@@ -332,15 +344,25 @@ pub fn select(lib: &Library) -> Selection {
     let mut rejected: Vec<(String, String)> = Vec::new();
     let mut solo_gain: HashMap<Term, f64> = HashMap::new();
     let terms = lib.terms();
+    let first_threshold = (MIN_RELATIVE_GAIN * current).max(MIN_GAIN_PER_AXIS_POINT * points_axes);
     for step in 0..MAX_TERMS {
         let mut trials: Vec<Trial> = Vec::new();
         for t in &terms {
             if model.has(t) {
                 continue;
             }
+            // nonlinear laws that explained nothing alone are not searched again
+            let searched = !t.hyper(data).is_empty();
+            if step > 0
+                && searched
+                && solo_gain.get(t).copied().unwrap_or(0.0) < 0.25 * first_threshold
+            {
+                continue;
+            }
             let theta = scorer.profile(&model, *t, None, None);
             let trial_model = model.with(Selected { term: *t, theta });
             let (cv, a) = scorer.cv(&trial_model);
+            tracing::debug!(step, term = %t.label(), heldout_sse = cv.sse, "candidate");
             if step == 0 {
                 solo_gain.insert(*t, current - cv.sse);
             }
@@ -441,9 +463,11 @@ fn check(lib: &Library, trial: &Trial) -> Result<(), String> {
         .collect();
     if count > 0 {
         let se = trial.cv.std_errors();
-        let t = coef[0] / se[offset].max(1e-300);
-        if t.abs() < MIN_T {
-            return Err(format!("not significant: |t| = {:.1} < {MIN_T}", t.abs()));
+        let t = (0..count)
+            .map(|k| (coef[k] / se[offset + k].max(1e-300)).abs())
+            .fold(0.0, f64::max);
+        if t < MIN_T {
+            return Err(format!("not significant: |t| = {t:.1} < {MIN_T}"));
         }
     }
     let theta = &trial
@@ -451,6 +475,16 @@ fn check(lib: &Library, trial: &Trial) -> Result<(), String> {
         .terms
         .last()
         .map_or(Vec::new(), |s| s.theta.clone());
+    for (h, x) in term.hyper(lib.data).iter().zip(theta) {
+        let to = |v: f64| if h.log { v.ln() } else { v };
+        let at = (to(*x) - to(h.lo)) / (to(h.hi) - to(h.lo));
+        if !(EDGE..=1.0 - EDGE).contains(&at) {
+            return Err(format!(
+                "{} = {x:.4} {} sits at the edge of its search range [{}, {}]",
+                h.name, h.unit, h.lo, h.hi
+            ));
+        }
+    }
     let params = lib.parameters(&term, &coef, theta);
     lib.plausible(&term, &params)
 }
@@ -638,7 +672,7 @@ fn finish(
     let wind = named_model.wind_w.map(|w| {
         let folds: Vec<Vec<f64>> = (0..data.blocks.len())
             .map(|b| {
-                let v = scorer.profile_wind(&named_model, Some(b), 12);
+                let v = scorer.profile_wind(&named_model, Some(b), 25);
                 vec![v.x, v.y]
             })
             .collect();

@@ -36,3 +36,4 @@ pub fn attitude() -> impl Strategy<Value = Mat3> {
     (-1.0f64..1.0, -1.0f64..1.0, -3.1f64..3.1)
         .prop_map(|(r, p, y)| *nalgebra::Rotation3::from_euler_angles(r, p, y).matrix())
 }
+pub mod ident;

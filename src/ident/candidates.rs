@@ -25,6 +25,10 @@ pub enum Signal {
     VelocityBodyY,
     VelocityBodyZ,
     Speed,
+    VelocityBodyXSquared,
+    VelocityBodyYSquared,
+    VelocityBodyZSquared,
+    HorizontalSpeedSquared,
     RateX,
     RateY,
     RateZ,
@@ -42,11 +46,15 @@ pub enum Signal {
 }
 
 impl Signal {
-    pub const ALL: [Signal; 18] = [
+    pub const ALL: [Signal; 22] = [
         Signal::VelocityBodyX,
         Signal::VelocityBodyY,
         Signal::VelocityBodyZ,
         Signal::Speed,
+        Signal::VelocityBodyXSquared,
+        Signal::VelocityBodyYSquared,
+        Signal::VelocityBodyZSquared,
+        Signal::HorizontalSpeedSquared,
         Signal::RateX,
         Signal::RateY,
         Signal::RateZ,
@@ -69,6 +77,10 @@ impl Signal {
             Signal::VelocityBodyY => "v_y (body)",
             Signal::VelocityBodyZ => "v_z (body)",
             Signal::Speed => "speed |v|",
+            Signal::VelocityBodyXSquared => "v_x^2 (body)",
+            Signal::VelocityBodyYSquared => "v_y^2 (body)",
+            Signal::VelocityBodyZSquared => "v_z^2 (body)",
+            Signal::HorizontalSpeedSquared => "v_x^2 + v_y^2 (body)",
             Signal::RateX => "omega_x",
             Signal::RateY => "omega_y",
             Signal::RateZ => "omega_z",
@@ -98,6 +110,10 @@ impl Signal {
             Signal::VelocityBodyY => v_b.y,
             Signal::VelocityBodyZ => v_b.z,
             Signal::Speed => v_b.norm(),
+            Signal::VelocityBodyXSquared => v_b.x * v_b.x,
+            Signal::VelocityBodyYSquared => v_b.y * v_b.y,
+            Signal::VelocityBodyZSquared => v_b.z * v_b.z,
+            Signal::HorizontalSpeedSquared => v_b.x * v_b.x + v_b.y * v_b.y,
             Signal::RateX => s.omega_b[k].x,
             Signal::RateY => s.omega_b[k].y,
             Signal::RateZ => s.omega_b[k].z,
@@ -163,6 +179,9 @@ pub enum Term {
     TorqueBias(usize),
     /// Generic: a signal (centred) on one residual axis.
     Generic(Signal, usize),
+    /// The same signal with its mean kept (used to test whether a named offset-like effect is
+    /// only the mean of a generic one).
+    GenericWithMean(Signal, usize),
 }
 
 /// A nonlinear parameter: name, unit and search range.
@@ -215,12 +234,15 @@ impl Term {
             Term::TiltBacklash(_) => "tilt_backlash",
             Term::TiltBias(_) => "tilt_bias",
             Term::VoltageSag => "voltage_sag",
-            Term::TorqueBias(_) | Term::Generic(..) => "generic",
+            Term::TorqueBias(_) | Term::Generic(..) | Term::GenericWithMean(..) => "generic",
         }
     }
 
     pub fn is_generic(&self) -> bool {
-        matches!(self, Term::TorqueBias(_) | Term::Generic(..))
+        matches!(
+            self,
+            Term::TorqueBias(_) | Term::Generic(..) | Term::GenericWithMean(..)
+        )
     }
 
     /// The rotor (0-based) the term is about, if any.
@@ -250,7 +272,9 @@ impl Term {
     pub fn label(&self) -> String {
         match self {
             Term::TorqueBias(a) => format!("constant torque t{}", AXIS_LETTER[*a]),
-            Term::Generic(s, a) => format!("{} ~ {}", super::residual::AXES[*a], s.name()),
+            Term::Generic(s, a) | Term::GenericWithMean(s, a) => {
+                format!("{} ~ {}", super::residual::AXES[*a], s.name())
+            }
             t => match (t.rotor(), t.form()) {
                 (Some(i), Some(f)) => format!("{}[rotor {}] ({f})", t.effect(), i + 1),
                 (Some(i), None) => format!("{}[rotor {}]", t.effect(), i + 1),
@@ -344,8 +368,9 @@ pub struct Library<'a> {
     pub data: &'a FitData<'a>,
     /// Rotor axes in B per log, sample and rotor (flat like the signals).
     axes: Vec<Vec<Vec3>>,
-    /// Centred generic signals per point.
+    /// Centred generic signals per point, and their means.
     generic: Vec<(Signal, Vec<f64>)>,
+    generic_mean: Vec<f64>,
     n: usize,
     all_tilt: bool,
     any_surface: bool,
@@ -390,6 +415,7 @@ impl<'a> Library<'a> {
                     .collect()
             })
             .collect();
+        let mut generic_mean = Vec::new();
         let generic = Signal::ALL
             .iter()
             .map(|sig| {
@@ -401,6 +427,7 @@ impl<'a> Library<'a> {
                     .collect();
                 let mean = v.iter().sum::<f64>() / v.len().max(1) as f64;
                 v.iter_mut().for_each(|x| *x -= mean);
+                generic_mean.push(mean);
                 (*sig, v)
             })
             .collect();
@@ -408,6 +435,7 @@ impl<'a> Library<'a> {
             data,
             axes,
             generic,
+            generic_mean,
             n,
             smoothed: Cell::new(true),
             all_tilt: data.signals.iter().all(|s| s.has_tilt),
@@ -478,6 +506,14 @@ impl<'a> Library<'a> {
     /// Whether the logs give heights above a surface (else heights are z above z = 0).
     pub fn has_surface_distance(&self) -> bool {
         self.any_surface
+    }
+
+    /// The mean of a generic signal over the fit points.
+    pub fn signal_mean(&self, sig: Signal) -> f64 {
+        Signal::ALL
+            .iter()
+            .position(|s| *s == sig)
+            .map_or(0.0, |i| self.generic_mean[i])
     }
 
     /// The centred values of a generic signal at the fit points.
@@ -656,6 +692,10 @@ impl<'a> Library<'a> {
             },
             Term::TorqueBias(a) => free(Col::Axis(3 + a, vec![1.0; len])),
             Term::Generic(sig, a) => free(Col::Axis(a, self.signal(sig).to_vec())),
+            Term::GenericWithMean(sig, a) => {
+                let (mean, v) = (self.signal_mean(sig), self.signal(sig));
+                free(Col::Axis(a, v.iter().map(|x| x + mean).collect()))
+            }
             Term::ThrustCoefficient => free(self.per_point(wind_w, |_, _, ctx| {
                 let mut w = Wrench::default();
                 for i in 0..ctx.omega_sq.len() {
@@ -781,7 +821,9 @@ impl<'a> Library<'a> {
                 c(0),
                 "N m",
             )],
-            Term::Generic(..) => vec![param("coefficient", c(0), "N or N m per signal unit")],
+            Term::Generic(..) | Term::GenericWithMean(..) => {
+                vec![param("coefficient", c(0), "N or N m per signal unit")]
+            }
             Term::ThrustCoefficient => vec![
                 param("thrust_coefficient", g.c_f * (1.0 + c(0)), "N/(rad/s)^2"),
                 param("factor", 1.0 + c(0), "1"),
@@ -833,7 +875,7 @@ impl<'a> Library<'a> {
                 let norm = (v(0).powi(2) + v(1).powi(2) + v(2).powi(2)).sqrt();
                 within(norm, 0.0, 2.0, "|bias| (m/s^2)")
             }
-            Term::TorqueBias(_) | Term::Generic(..) => Ok(()),
+            Term::TorqueBias(_) | Term::Generic(..) | Term::GenericWithMean(..) => Ok(()),
             Term::ThrustCoefficient => within(v(1), 0.5, 1.5, "thrust factor"),
             Term::Mass => within(v(0) / g.mass_kg, 0.5, 2.0, "mass / nominal"),
             Term::RotorThrustLoss(_) => within(v(0), 0.2, 1.05, "rotor thrust factor"),

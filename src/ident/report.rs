@@ -421,7 +421,7 @@ pub fn identified_model(id: &Identification) -> (VehicleConfig, EffectsConfig) {
                 e.battery.sag_v_per_j = param(f, 0) * ASSUMED_NOMINAL_VOLTAGE_V;
                 e.battery.nominal_voltage_v = ASSUMED_NOMINAL_VOLTAGE_V;
             }
-            Term::TorqueBias(_) | Term::Generic(..) => {}
+            Term::TorqueBias(_) | Term::Generic(..) | Term::GenericWithMean(..) => {}
         }
     }
     if let Some((w, _)) = id.selection.wind {

@@ -431,6 +431,7 @@ pub fn select(lib: &Library) -> Selection {
         model = refine(&mut scorer, trial.model);
         current = scorer.cv(&model).0.sse;
     }
+    let model = drop_offsets_of_generic_terms(&mut scorer, model, &mut rejected);
     finish(
         lib,
         &mut scorer,
@@ -440,6 +441,57 @@ pub fn select(lib: &Library) -> Selection {
         &solo_gain,
         heldout_sse_nominal,
     )
+}
+
+/// A named term that is needed only for the mean of generic terms (e.g. a constant force that
+/// is the mean of a force growing with speed squared) is dropped: with the generic terms keeping
+/// their means the model explains as much without it.
+fn drop_offsets_of_generic_terms(
+    scorer: &mut Scorer,
+    mut model: Model,
+    rejected: &mut Vec<(String, String)>,
+) -> Model {
+    if !model
+        .terms
+        .iter()
+        .any(|s| matches!(s.term, Term::Generic(..)))
+    {
+        return model;
+    }
+    let with_means = |m: &Model| Model {
+        terms: m
+            .terms
+            .iter()
+            .map(|s| match s.term {
+                Term::Generic(sig, a) => Selected {
+                    term: Term::GenericWithMean(sig, a),
+                    theta: Vec::new(),
+                },
+                _ => s.clone(),
+            })
+            .collect(),
+        wind_w: m.wind_w,
+    };
+    let named: Vec<Term> = model
+        .terms
+        .iter()
+        .filter(|s| !s.term.is_generic())
+        .map(|s| s.term)
+        .collect();
+    for t in named {
+        let full = scorer.cv(&model).0.sse;
+        let without = scorer.cv(&with_means(&model.without(&t))).0.sse;
+        tracing::debug!(term = %t.label(), full, without, "offset check");
+        if without <= full * (1.0 + MIN_RELATIVE_GAIN) {
+            rejected.push((
+                t.label(),
+                "explained as well by the means of the generic terms (no named effect needed)"
+                    .into(),
+            ));
+            model = model.without(&t);
+        }
+    }
+    model
 }
 
 /// Significance and plausibility of the term a trial adds.

@@ -37,3 +37,4 @@ pub fn attitude() -> impl Strategy<Value = Mat3> {
         .prop_map(|(r, p, y)| *nalgebra::Rotation3::from_euler_angles(r, p, y).matrix())
 }
 pub mod ident;
+pub mod quad;

@@ -131,13 +131,33 @@ fn draw_panel<DB: DrawingBackend>(
     Ok(())
 }
 
-/// Draws the four-panel figure of one run (thesis fig. 5.7-5.15).
-pub fn flight_figure(path: &Path, title: &str, samples: &[Sample]) -> Result<(), PlotError> {
-    register_fonts();
+/// Draws `panels` stacked vertically into a PNG of `size` pixels.
+fn draw_figure(
+    path: &Path,
+    size: (u32, u32),
+    title: &str,
+    panels: &[Panel],
+    t_end: f64,
+    spans: &[(f64, f64)],
+) -> Result<(), PlotError> {
     let err = |message: String| PlotError {
         file: path.display().to_string(),
         message,
     };
+    let root = BitMapBackend::new(path, size).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(format!("{e:?}")))?;
+    let root = root
+        .titled(title, ("sans-serif", 22))
+        .map_err(|e| err(format!("{e:?}")))?;
+    for (area, panel) in root.split_evenly((panels.len(), 1)).iter().zip(panels) {
+        draw_panel(area, panel, t_end, spans).map_err(err)?;
+    }
+    root.present().map_err(|e| err(format!("{e:?}")))
+}
+
+/// Draws the four-panel figure of one run (thesis fig. 5.7-5.15).
+pub fn flight_figure(path: &Path, title: &str, samples: &[Sample]) -> Result<(), PlotError> {
+    register_fonts();
     let t_end = samples.last().map_or(1.0, |s| s.t).max(1e-3);
     let spans = surface_spans(samples);
     let series =
@@ -181,16 +201,7 @@ pub fn flight_figure(path: &Path, title: &str, samples: &[Sample]) -> Result<(),
                 .collect(),
         },
     ];
-    let root = BitMapBackend::new(path, (1000, 1300)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(format!("{e:?}")))?;
-    let root = root
-        .titled(title, ("sans-serif", 22))
-        .map_err(|e| err(format!("{e:?}")))?;
-    for (area, panel) in root.split_evenly((4, 1)).iter().zip(panels.iter()) {
-        draw_panel(area, panel, t_end, &spans).map_err(err)?;
-    }
-    root.present().map_err(|e| err(format!("{e:?}")))?;
-    Ok(())
+    draw_figure(path, (1000, 1300), title, &panels, t_end, &spans)
 }
 
 /// Energy over time of each setup, normalised to the reference run's final energy
@@ -201,10 +212,6 @@ pub fn energy_figure(
     runs: &[(Setup, &[Sample])],
 ) -> Result<(), PlotError> {
     register_fonts();
-    let err = |message: String| PlotError {
-        file: path.display().to_string(),
-        message,
-    };
     let reference_end = runs
         .iter()
         .find(|(s, _)| *s == Setup::Reference)
@@ -256,18 +263,12 @@ pub fn energy_figure(
             })
             .collect(),
     };
-    let root = BitMapBackend::new(path, (1000, 800)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(format!("{e:?}")))?;
-    let root = root
-        .titled(title, ("sans-serif", 22))
-        .map_err(|e| err(format!("{e:?}")))?;
-    for (area, panel) in root
-        .split_evenly((2, 1))
-        .iter()
-        .zip([cumulative, relative].iter())
-    {
-        draw_panel(area, panel, t_end, &spans).map_err(err)?;
-    }
-    root.present().map_err(|e| err(format!("{e:?}")))?;
-    Ok(())
+    draw_figure(
+        path,
+        (1000, 800),
+        title,
+        &[cumulative, relative],
+        t_end,
+        &spans,
+    )
 }

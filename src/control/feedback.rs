@@ -60,7 +60,7 @@ pub fn position_jerk_reference(
 }
 
 /// (4.13) omega_ddot_r = omega_ddot_d + K_w1 (omega_dot_d - omega_dot) + K_w2 (omega_d - omega)
-/// + K_w3 e_R, in B. omega_d and its derivatives are given in the desired frame and mapped into
+/// plus K_w3 e_R, in B. omega_d and its derivatives are given in the desired frame and mapped into
 /// B with R^T R_d.
 pub fn angular_jerk_reference(
     reference: &Reference,

@@ -5,6 +5,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use tiltsim::config::{self, Config, Setup};
+use tiltsim::sim::fault::ScheduledFault;
 use tiltsim::sim::report::run_and_write;
 use tiltsim::sim::scenario::Mission;
 
@@ -43,6 +44,10 @@ enum Command {
         /// Only these setups (reference, extended-model, extended-control); default all three.
         #[arg(long = "setup")]
         setups: Vec<String>,
+        /// Inject an actuator fault: rotor3@t=20s, tilt2@t=5s (stuck where it is) or
+        /// tilt2=10deg@t=5s. Repeatable.
+        #[arg(long = "fault")]
+        faults: Vec<ScheduledFault>,
     },
     /// Measure the cost of a physics + control step and real-time factors.
     Bench {
@@ -123,14 +128,19 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
     }) {
         Command::Run { out } => {
             let missions = select_missions("flight1")?;
-            let runs = run_and_write(&config, &missions, &Setup::ALL, &out, &mut progress)?;
+            let runs = run_and_write(&config, &missions, &Setup::ALL, &[], &out, &mut progress)?;
             println!("{}", tiltsim::sim::report::summary_markdown(&runs));
             eprintln!("logs and figures in {}", out.display());
         }
-        Command::Scenario { name, out, setups } => {
+        Command::Scenario {
+            name,
+            out,
+            setups,
+            faults,
+        } => {
             let missions = select_missions(&name)?;
             let setups = parse_setups(&setups)?;
-            let runs = run_and_write(&config, &missions, &setups, &out, &mut progress)?;
+            let runs = run_and_write(&config, &missions, &setups, &faults, &out, &mut progress)?;
             println!("{}", tiltsim::sim::report::summary_markdown(&runs));
             eprintln!(
                 "logs, figures, summary.md and summary.json in {}",

@@ -28,6 +28,22 @@ pub struct StateEstimate {
     pub landed: bool,
 }
 
+/// Which actuators are known to be broken (from ESC and servo telemetry). The controller
+/// allocates around them.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ActuatorHealth {
+    /// The motor of rotor i has stopped.
+    pub rotor_failed: [bool; crate::model::N],
+    /// The tilt servo of rotor i no longer moves.
+    pub tilt_stuck: [bool; crate::model::N],
+}
+
+impl ActuatorHealth {
+    pub fn all_ok(&self) -> bool {
+        !self.rotor_failed.iter().chain(&self.tilt_stuck).any(|x| *x)
+    }
+}
+
 /// The controller's output (eq. 4.9): rates of the squared rotor speeds and of the tilts.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ActuatorCommand {

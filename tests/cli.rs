@@ -141,3 +141,41 @@ fn an_unknown_flight_or_setup_is_refused() {
         .unwrap();
     assert!(String::from_utf8_lossy(&out.stderr).contains("unknown setup \"fast\""));
 }
+
+#[test]
+fn scenario_with_a_rotor_failure_still_reaches_the_goal_and_a_bad_fault_is_refused() {
+    let dir = temp_dir("fault");
+    let out = tiltsim()
+        .args([
+            "scenario",
+            "flight1",
+            "--setup",
+            "extended-control",
+            "--fault",
+            "rotor3@t=12s",
+            "--out",
+            dir.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let run = &summary["runs"][0];
+    assert_eq!(run["reached_goal"], true, "{run}");
+    assert_eq!(
+        run["min_omega_sq"].as_f64(),
+        Some(0.0),
+        "rotor 3 stopped: {run}"
+    );
+    let out = tiltsim()
+        .args(["scenario", "flight1", "--fault", "rotor9@t=1s"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("rotor 9 does not exist"));
+}

@@ -65,3 +65,60 @@ fn a_non_finite_trajectory_is_refused_and_the_vehicle_keeps_holding() {
     assert_eq!(v.phase(), Phase::Flying);
     assert!((v.telemetry().p_w - start.p).norm() < 1e-9);
 }
+
+fn hover_with_fault(fault: tiltsim::sim::fault::Fault) -> (SimVehicle, f64) {
+    let config = thesis_config();
+    let hold = Pose::level(Vec3::new(0.0, 0.0, 10.0), 0.0);
+    let mut v = SimVehicle::hovering(&config, hold).unwrap();
+    v.run_until(SimTime::from_secs_f64(1.0));
+    v.inject_fault(fault);
+    let mut max_err: f64 = 0.0;
+    for k in 1..=150 {
+        v.run_until(SimTime::from_secs_f64(1.0 + 0.1 * k as f64));
+        max_err = max_err.max((v.telemetry().p_w - hold.p).norm());
+    }
+    (v, max_err)
+}
+
+#[test]
+fn the_vehicle_keeps_flying_on_five_rotors() {
+    use tiltsim::sim::fault::Fault;
+    let (v, max_err) = hover_with_fault(Fault::RotorFailure { rotor: 2 });
+    let t = v.telemetry();
+    eprintln!(
+        "rotor failure: max error {max_err:.3} m, final {:?}, alpha {:?}",
+        t.p_w, t.alpha
+    );
+    assert_eq!(v.phase(), Phase::Flying);
+    assert!(t.rotor_speed_rad_s[2] == 0.0, "the failed rotor is stopped");
+    assert!(max_err < 0.1, "max error {max_err} m");
+    assert!(
+        (t.p_w - Vec3::new(0.0, 0.0, 10.0)).norm() < 0.02,
+        "settles back at {:?}",
+        t.p_w
+    );
+}
+
+#[test]
+fn the_vehicle_keeps_flying_with_a_tilt_servo_stuck_at_ten_degrees() {
+    use tiltsim::sim::fault::Fault;
+    let (v, max_err) = hover_with_fault(Fault::TiltStuck {
+        rotor: 0,
+        angle_rad: Some(10f64.to_radians()),
+    });
+    let t = v.telemetry();
+    eprintln!(
+        "stuck tilt: max error {max_err:.3} m, final {:?}, alpha {:?}",
+        t.p_w, t.alpha
+    );
+    assert!(
+        (t.alpha[0] - 10f64.to_radians()).abs() < 1e-12,
+        "the servo stays stuck"
+    );
+    assert!(max_err < 0.1, "max error {max_err} m");
+    assert!(
+        (t.p_w - Vec3::new(0.0, 0.0, 10.0)).norm() < 0.02,
+        "settles back at {:?}",
+        t.p_w
+    );
+}

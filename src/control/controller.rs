@@ -3,11 +3,13 @@
 //! the allocation (eq. 5.1-5.2) and the distance-dependent resting speed (eq. 5.7-5.10).
 
 use crate::config::{AccelerationFeedback, ControllerConfig, VehicleConfig};
-use crate::model::allocation::{RotorInputs, Vec6, jerk_drift, jerk_matrix, solve_allocation};
+use crate::model::allocation::{
+    JerkMatrix, RotorInputs, Vec6, Vec12, jerk_drift, jerk_matrix, solve_allocation,
+};
 use crate::model::cost::{CostParams, total_cost};
 use crate::model::proximity::{ProximityLaw, omega_rest_near_surface};
 use crate::model::{Geometry, Mat3, N, Rotors, Vec3};
-use crate::msg::{ActuatorCommand, Reference, StateEstimate};
+use crate::msg::{ActuatorCommand, ActuatorHealth, Reference, StateEstimate};
 use crate::world::World;
 
 use super::feedback::{
@@ -48,6 +50,7 @@ pub struct Controller {
     omega_min_sq: f64,
     /// Unit of Omega_dot in the allocation, (rad/s)^2 (see [`solve_allocation`]).
     omega_scale: f64,
+    health: ActuatorHealth,
     pub last: ControllerDiagnostics,
 }
 
@@ -73,6 +76,7 @@ impl Controller {
             inertia_inv,
             omega_min_sq: gains.omega_min_rad_s.powi(2),
             omega_scale: omega_rest,
+            health: ActuatorHealth::default(),
             last: ControllerDiagnostics {
                 omega_rest: [omega_rest; N],
                 lambda_model: [1.0; N],
@@ -84,6 +88,11 @@ impl Controller {
             },
             geom,
         }
+    }
+
+    /// Tells the controller which actuators are broken; it allocates with the others.
+    pub fn set_actuator_health(&mut self, health: ActuatorHealth) {
+        self.health = health;
     }
 
     pub fn geometry(&self) -> &Geometry {
@@ -160,6 +169,7 @@ impl Controller {
             dlambda_dalpha: dlambda,
         };
         let a = jerk_matrix(&self.geom, &est.r_wb, &self.inertia_inv, &rotors);
+
         let b = jerk_drift(&self.geom, &est.r_wb, &est.omega_b, &f_b);
 
         // (4.14)-(4.19) z = -k_H [grad H; 0]
@@ -169,7 +179,9 @@ impl Controller {
             omega_min: self.omega_min_sq,
             omega_rest: omega_rest[i],
         });
-        let z = null_space_gradient(&costs, &omega_sq, g.k_h_step);
+        let mut z = null_space_gradient(&costs, &omega_sq, g.k_h_step);
+        let mut a = a;
+        remove_broken_actuators(&mut a, &mut z, &self.health);
 
         // (4.9) [Omega_dot; omega_alpha] = A^+ (v - b) + (I - A^+ A) z, in normalised actuator units
         let (u, ok) = match solve_allocation(&a, &(v - b), &z, self.omega_scale, g.damping) {
@@ -193,6 +205,22 @@ impl Controller {
             cmd.tilt_rate[i] = u[N + i];
         }
         cmd
+    }
+}
+
+/// Zeroes the columns of A (and the entries of z) that a broken actuator cannot act on: a failed
+/// rotor loses both its speed and its tilt column, a stuck servo its tilt column. The minimum-norm
+/// solution then gives those actuators exactly zero.
+fn remove_broken_actuators(a: &mut JerkMatrix, z: &mut Vec12, health: &ActuatorHealth) {
+    for i in 0..N {
+        if health.rotor_failed[i] {
+            a.column_mut(i).fill(0.0);
+            z[i] = 0.0;
+        }
+        if health.rotor_failed[i] || health.tilt_stuck[i] {
+            a.column_mut(N + i).fill(0.0);
+            z[N + i] = 0.0;
+        }
     }
 }
 

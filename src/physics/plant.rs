@@ -97,6 +97,8 @@ pub struct Plant {
     /// Derivative at the end of the last step (accelerometer, angular acceleration).
     pub last_derivative: Derivative,
     pub env: RotorEnvironment,
+    /// Broken actuators: a failed motor spins down and stays stopped, a stuck servo holds.
+    pub health: crate::msg::ActuatorHealth,
 }
 
 impl Plant {
@@ -128,6 +130,7 @@ impl Plant {
             body,
             state: initial,
             last_derivative: zero,
+            health: crate::msg::ActuatorHealth::default(),
             env: RotorEnvironment {
                 below: [SurfaceBelow {
                     top_z: 0.0,
@@ -235,6 +238,16 @@ impl Plant {
                 l.tilt_min,
                 l.tilt_max,
             );
+            if self.health.rotor_failed[i] {
+                w_rate[i] = if s0.omega_sq[i] > 0.0 {
+                    -l.omega_sq_rate_max
+                } else {
+                    0.0
+                };
+            }
+            if self.health.tilt_stuck[i] {
+                a_rate[i] = 0.0;
+            }
         }
         self.refresh_environment();
         // alpha moves linearly within the step, so the stage axes follow from one sin/cos per rotor.

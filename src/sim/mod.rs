@@ -2,6 +2,7 @@
 //! [`SimVehicle`] steps them in a fixed order at integer-nanosecond ticks, with no I/O;
 //! [`scenario`] flies the thesis flights and measures them.
 
+pub mod fault;
 pub mod report;
 pub mod scenario;
 mod telemetry;

@@ -7,7 +7,8 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use super::scenario::{Mission, RunSummary, Sample, fill_energy_ratios, fly};
+use super::fault::ScheduledFault;
+use super::scenario::{Mission, RunSummary, Sample, fill_energy_ratios, fly_with_faults};
 use crate::config::{Config, Setup};
 use crate::plot;
 
@@ -25,6 +26,7 @@ pub fn run_and_write(
     config: &Config,
     missions: &[Mission],
     setups: &[Setup],
+    faults: &[ScheduledFault],
     out: &Path,
     progress: &mut dyn FnMut(&str),
 ) -> Result<Vec<RunSummary>, BoxError> {
@@ -43,7 +45,7 @@ pub fn run_and_write(
                 .map_err(|e| format!("cannot create {}: {e}", log_path.display()))?;
             let mut w = BufWriter::new(file);
             let wall = std::time::Instant::now();
-            let result = fly(config, mission, setup, Some(&mut w))?;
+            let result = fly_with_faults(config, mission, setup, faults, Some(&mut w))?;
             let wall = wall.elapsed().as_secs_f64();
             let fig = dir.join("flight.png");
             plot::flight_figure(

@@ -7,6 +7,7 @@ use serde::Serialize;
 use toml::Table;
 
 use super::SimVehicle;
+use super::fault::ScheduledFault;
 use crate::config::reader::{Origins, Section};
 use crate::config::{Config, ConfigError, Setup, WorldConfig, read_world};
 use crate::control::Pose;
@@ -197,6 +198,19 @@ pub fn fly(
     setup: Setup,
     log: Option<&mut dyn Write>,
 ) -> Result<RunResult, Box<dyn std::error::Error + Send + Sync>> {
+    fly_with_faults(config, mission, setup, &[], log)
+}
+
+/// [`fly`] with actuator faults injected at their times.
+pub fn fly_with_faults(
+    config: &Config,
+    mission: &Mission,
+    setup: Setup,
+    faults: &[ScheduledFault],
+    log: Option<&mut dyn Write>,
+) -> Result<RunResult, Box<dyn std::error::Error + Send + Sync>> {
+    let mut pending: Vec<ScheduledFault> = faults.to_vec();
+    pending.sort_by_key(|f| std::cmp::Reverse(f.at));
     let mut config = config.clone();
     config.controller.setup = setup;
     if let Some(w) = &mission.world {
@@ -271,6 +285,11 @@ pub fn fly(
         }
         if vehicle.time() >= end || vehicle.phase() == super::Phase::Fault {
             break;
+        }
+        while pending.last().is_some_and(|f| f.at <= vehicle.time()) {
+            if let Some(f) = pending.pop() {
+                vehicle.inject_fault(f.fault);
+            }
         }
         vehicle.step();
         tick += 1;

@@ -3,6 +3,7 @@
 use nalgebra::UnitQuaternion;
 
 use super::Telemetry;
+use super::fault::Fault;
 use crate::config::Config;
 use crate::control::{Controller, Pose, Trajectory};
 use crate::model::energy::{EnergyMeter, total_power};
@@ -185,6 +186,25 @@ impl SimVehicle {
             }),
             std::array::from_fn(|i| s.alpha[i] + self.cmd.tilt_rate[i] * dt),
         )
+    }
+
+    /// Breaks an actuator now. The plant obeys at once; the controller is told at once too, as
+    /// the ESC or servo telemetry of a real vehicle would report it.
+    pub fn inject_fault(&mut self, fault: Fault) {
+        let mut health = self.plant.health;
+        match fault {
+            Fault::RotorFailure { rotor } => health.rotor_failed[rotor] = true,
+            Fault::TiltStuck { rotor, angle_rad } => {
+                health.tilt_stuck[rotor] = true;
+                if let Some(a) = angle_rad {
+                    let l = &self.plant.limits;
+                    self.plant.state.alpha[rotor] = a.clamp(l.tilt_min, l.tilt_max);
+                }
+            }
+        }
+        tracing::warn!(t = %self.time, %fault, "actuator fault injected");
+        self.plant.health = health;
+        self.controller.set_actuator_health(health);
     }
 
     /// The current pose of the vehicle (truth).

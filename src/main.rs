@@ -8,6 +8,7 @@ use tiltsim::config::{self, Config, Setup};
 use tiltsim::sim::fault::ScheduledFault;
 use tiltsim::sim::report::run_and_write;
 use tiltsim::sim::scenario::Mission;
+use tiltsim::sim::sweep::{Shard, Sweep, merge, run_shard};
 
 #[derive(Parser)]
 #[command(
@@ -48,6 +49,17 @@ enum Command {
         /// tilt2=10deg@t=5s. Repeatable.
         #[arg(long = "fault")]
         faults: Vec<ScheduledFault>,
+        /// Run a sweep file (parameters x flights x setups x seeds) instead of NAME.
+        #[arg(long, conflicts_with_all = ["setups", "faults"])]
+        sweep: Option<PathBuf>,
+        /// With --sweep: run only jobs i, i+N, i+2N, ... (e.g. $SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT).
+        #[arg(long, default_value = "0/1", requires = "sweep")]
+        shard: Shard,
+    },
+    /// Merge the shard files of a sweep (every DIR/shard-*.json) into DIR/summary.json and .md.
+    Merge {
+        /// The directory the shards wrote to.
+        dir: PathBuf,
     },
     /// Measure the cost of a physics + control step and real-time factors.
     Bench {
@@ -86,24 +98,6 @@ fn load_config(files: &[PathBuf]) -> Result<Config, config::ConfigError> {
     config::load(&refs)
 }
 
-fn select_missions(name: &str) -> Result<Vec<Mission>, Box<dyn std::error::Error + Send + Sync>> {
-    let builtin = Mission::builtin()?;
-    if name == "all" {
-        return Ok(builtin);
-    }
-    if let Some(m) = builtin.iter().find(|m| m.name == name) {
-        return Ok(vec![m.clone()]);
-    }
-    let path = PathBuf::from(name);
-    if path.exists() {
-        return Ok(vec![Mission::load(&path)?]);
-    }
-    Err(format!(
-        "unknown flight \"{name}\": expected flight1, flight2, flight3, all or a mission file"
-    )
-    .into())
-}
-
 fn parse_setups(names: &[String]) -> Result<Vec<Setup>, String> {
     if names.is_empty() {
         return Ok(Setup::ALL.to_vec());
@@ -120,25 +114,58 @@ fn parse_setups(names: &[String]) -> Result<Vec<Setup>, String> {
         .collect()
 }
 
-fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+fn run(mut cli: Cli) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
     let config = load_config(&cli.config)?;
     let mut progress = |line: &str| eprintln!("{line}");
-    match cli.command.unwrap_or(Command::Run {
+    match cli.command.take().unwrap_or(Command::Run {
         out: PathBuf::from("out/run"),
     }) {
         Command::Run { out } => {
-            let missions = select_missions("flight1")?;
+            let missions = Mission::select("flight1")?;
             let runs = run_and_write(&config, &missions, &Setup::ALL, &[], &out, &mut progress)?;
             println!("{}", tiltsim::sim::report::summary_markdown(&runs));
             eprintln!("logs and figures in {}", out.display());
+        }
+        Command::Scenario {
+            sweep: Some(sweep),
+            shard,
+            out,
+            ..
+        } => {
+            let sweep = Sweep::load(&sweep)?;
+            let refs: Vec<&std::path::Path> = cli.config.iter().map(|p| p.as_path()).collect();
+            let base = config::read_sources(&refs)?;
+            let path = run_shard(&base, &sweep, shard, &out, &mut progress)?;
+            eprintln!(
+                "shard {shard} of sweep \"{}\" written to {}",
+                sweep.name,
+                path.display()
+            );
+        }
+        Command::Merge { dir } => {
+            let m = merge(&dir)?;
+            eprintln!(
+                "sweep \"{}\": {} of {} jobs merged, {} missing, {} failed; summary in {}",
+                m.sweep,
+                m.results.len(),
+                m.jobs_total,
+                m.missing.len(),
+                m.failed.len(),
+                dir.join("summary.md").display()
+            );
+            if !m.missing.is_empty() {
+                return Err(format!("jobs missing from the shards: {:?}", m.missing).into());
+            }
         }
         Command::Scenario {
             name,
             out,
             setups,
             faults,
+            sweep: None,
+            ..
         } => {
-            let missions = select_missions(&name)?;
+            let missions = Mission::select(&name)?;
             let setups = parse_setups(&setups)?;
             let runs = run_and_write(&config, &missions, &setups, &faults, &out, &mut progress)?;
             println!("{}", tiltsim::sim::report::summary_markdown(&runs));

@@ -134,7 +134,11 @@ fn scenario_writes_logs_figures_and_summaries() {
 fn an_unknown_flight_or_setup_is_refused() {
     let out = tiltsim().args(["scenario", "flight9"]).output().unwrap();
     assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown flight \"flight9\""));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("unknown flight \"flight9\""),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let out = tiltsim()
         .args(["scenario", "flight1", "--setup", "fast"])
         .output()
@@ -178,4 +182,77 @@ fn scenario_with_a_rotor_failure_still_reaches_the_goal_and_a_bad_fault_is_refus
         .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("rotor 9 does not exist"));
+}
+
+#[test]
+fn a_sweep_split_in_shards_merges_back_to_every_job() {
+    let dir = temp_dir("sweep");
+    let sweep = dir.join("s.toml");
+    std::fs::write(
+        &sweep,
+        "[sweep]\nname = \"s\"\nflights = [\"flight3\"]\nsetups = [\"reference\"]\nseeds = [1, 2]\n\
+         [[sweep.parameter]]\nkey = \"vehicle.mass_kg\"\nvalues = [2.0, -1.0]\n",
+    )
+    .unwrap();
+    let out_dir = dir.join("out");
+    for shard in ["0/3", "1/3", "2/3"] {
+        let out = tiltsim()
+            .args([
+                "scenario",
+                "--sweep",
+                sweep.to_str().unwrap(),
+                "--shard",
+                shard,
+                "--out",
+                out_dir.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let out = tiltsim()
+        .args(["merge", out_dir.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let merged: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).unwrap())
+            .unwrap();
+    let results = merged["results"].as_array().unwrap();
+    assert_eq!(results.len(), 4);
+    assert_eq!(merged["missing"].as_array().unwrap().len(), 0);
+    // the negative mass is refused by the configuration, naming the sweep file, and only those jobs fail
+    let failed: Vec<&serde_json::Value> =
+        results.iter().filter(|r| !r["error"].is_null()).collect();
+    assert_eq!(failed.len(), 2);
+    assert!(
+        failed[0]["error"]
+            .as_str()
+            .unwrap()
+            .contains("vehicle.mass_kg: must be > 0"),
+        "{}",
+        failed[0]
+    );
+    assert!(
+        results
+            .iter()
+            .filter(|r| r["error"].is_null())
+            .all(|r| r["summary"]["reached_goal"] == true)
+    );
+    // a lost shard is detected
+    std::fs::remove_file(out_dir.join("shard-1-of-3.json")).unwrap();
+    let out = tiltsim()
+        .args(["merge", out_dir.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("jobs missing from the shards: [1]"));
 }

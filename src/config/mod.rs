@@ -251,20 +251,29 @@ pub struct Config {
 
 /// Loads the embedded defaults overlaid with `files`, in order.
 pub fn load(files: &[&Path]) -> Result<Config, ConfigError> {
-    let mut sources = Vec::new();
-    for f in files {
-        let name = f.display().to_string();
-        let text = std::fs::read_to_string(f).map_err(|source| ConfigError::Io {
-            file: name.clone(),
-            source,
-        })?;
-        sources.push((name, text));
-    }
-    let refs: Vec<(&str, &str)> = sources
+    let sources = read_sources(files)?;
+    from_sources(&as_refs(&sources))
+}
+
+/// Reads `files` into (file name, text) pairs for [`from_sources`].
+pub fn read_sources(files: &[&Path]) -> Result<Vec<(String, String)>, ConfigError> {
+    files
+        .iter()
+        .map(|f| {
+            let name = f.display().to_string();
+            std::fs::read_to_string(f)
+                .map(|text| (name.clone(), text))
+                .map_err(|source| ConfigError::Io { file: name, source })
+        })
+        .collect()
+}
+
+/// Borrows owned (name, text) pairs in the form [`from_sources`] takes.
+pub fn as_refs(sources: &[(String, String)]) -> Vec<(&str, &str)> {
+    sources
         .iter()
         .map(|(n, t)| (n.as_str(), t.as_str()))
-        .collect();
-    from_sources(&refs)
+        .collect()
 }
 
 /// The embedded default configuration.

@@ -209,6 +209,58 @@ impl<'a> Section<'a> {
         }
     }
 
+    /// An array of strings.
+    pub fn string_array(&mut self, key: &str) -> Vec<String> {
+        self.array(key)
+            .into_iter()
+            .enumerate()
+            .filter_map(|(i, v)| match v {
+                Value::String(s) => Some(s),
+                other => {
+                    self.problem(
+                        &format!("{key}[{i}]"),
+                        format!("expected a string, found {}", describe(&other)),
+                    );
+                    None
+                }
+            })
+            .collect()
+    }
+
+    /// An array of non-negative integers.
+    pub fn u64_array(&mut self, key: &str) -> Vec<u64> {
+        self.array(key)
+            .into_iter()
+            .enumerate()
+            .filter_map(|(i, v)| match v {
+                Value::Integer(n) if n >= 0 => Some(n as u64),
+                other => {
+                    self.problem(
+                        &format!("{key}[{i}]"),
+                        format!(
+                            "expected a non-negative integer, found {}",
+                            describe(&other)
+                        ),
+                    );
+                    None
+                }
+            })
+            .collect()
+    }
+
+    /// An array of any values.
+    pub fn array(&mut self, key: &str) -> Vec<Value> {
+        match self.get(key) {
+            Some(Value::Array(a)) => a.clone(),
+            Some(v) => {
+                let d = describe(v);
+                self.problem(key, format!("expected an array, found {d}"));
+                Vec::new()
+            }
+            None => Vec::new(),
+        }
+    }
+
     /// An array of exactly three numbers (a vector or a diagonal).
     pub fn vec3(&mut self, key: &str) -> [f64; 3] {
         let a = self.f64_array(key);

@@ -5,6 +5,7 @@
 pub mod fault;
 pub mod report;
 pub mod scenario;
+pub mod sweep;
 mod telemetry;
 mod vehicle;
 

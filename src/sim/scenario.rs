@@ -126,6 +126,28 @@ impl Mission {
         Mission::parse(&file, &text)
     }
 
+    /// A builtin flight by name (`flight1`..`flight3`), `all` of them, or a mission file path.
+    pub fn select(name: &str) -> Result<Vec<Mission>, ConfigError> {
+        let builtin = Mission::builtin()?;
+        if name == "all" {
+            return Ok(builtin);
+        }
+        if let Some(m) = builtin.iter().find(|m| m.name == name) {
+            return Ok(vec![m.clone()]);
+        }
+        let path = Path::new(name);
+        if path.exists() {
+            return Ok(vec![Mission::load(path)?]);
+        }
+        Err(ConfigError::Invalid(vec![crate::config::ConfigIssue {
+            file: name.to_string(),
+            key: "flight".into(),
+            reason: format!(
+                "unknown flight \"{name}\": expected flight1, flight2, flight3, all or a mission file"
+            ),
+        }]))
+    }
+
     /// The embedded thesis flights.
     pub fn builtin() -> Result<Vec<Mission>, ConfigError> {
         BUILTIN_MISSIONS

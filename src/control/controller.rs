@@ -4,7 +4,7 @@
 
 use crate::config::{AccelerationFeedback, ControllerConfig, VehicleConfig};
 use crate::model::allocation::{
-    JerkMatrix, RotorInputs, Vec6, Vec12, jerk_drift, jerk_matrix, solve_allocation,
+    JerkMatrix, RotorInputs, Vec6, Vec12, jerk_drift, jerk_model, solve_allocation,
 };
 use crate::model::cost::{CostParams, total_cost};
 use crate::model::proximity::{ProximityLaw, omega_rest_near_surface};
@@ -138,7 +138,15 @@ impl Controller {
     pub fn step(&mut self, est: &StateEstimate, reference: &Reference) -> ActuatorCommand {
         let (lambda, dlambda, omega_rest) = self.rotor_model(est);
         let omega_sq = est.omega_sq.map(|w| w.max(0.0));
-        let (f_b, tau_b) = self.geom.body_wrench(&omega_sq, &est.alpha, &lambda);
+        // (4.8) A(alpha, Omega), with the body wrench of the same columns
+        let rotors = RotorInputs {
+            alpha: est.alpha,
+            omega_sq,
+            lambda,
+            dlambda_dalpha: dlambda,
+        };
+        let (a, f_b, tau_b) = jerk_model(&self.geom, &est.r_wb, &self.inertia_inv, &rotors);
+        let b = jerk_drift(&self.geom, &est.r_wb, &est.omega_b, &f_b);
         let (acc_w, omega_dot_b) = match self.gains.acceleration_feedback {
             // (4.3) the simplified model: p_ddot = -g e3 + R F(alpha) Omega / m, omega_dot = J^-1 tau
             AccelerationFeedback::Model => (
@@ -160,17 +168,6 @@ impl Controller {
         let v = Vec6::new(
             jerk_lin.x, jerk_lin.y, jerk_lin.z, jerk_ang.x, jerk_ang.y, jerk_ang.z,
         );
-
-        // (4.8) A(alpha, Omega) and b
-        let rotors = RotorInputs {
-            alpha: est.alpha,
-            omega_sq,
-            lambda,
-            dlambda_dalpha: dlambda,
-        };
-        let a = jerk_matrix(&self.geom, &est.r_wb, &self.inertia_inv, &rotors);
-
-        let b = jerk_drift(&self.geom, &est.r_wb, &est.omega_b, &f_b);
 
         // (4.14)-(4.19) z = -k_H [grad H; 0]
         let costs: [CostParams; N] = std::array::from_fn(|i| CostParams {

@@ -68,7 +68,19 @@ pub fn jerk_matrix(
     inertia_inv: &Mat3,
     rotors: &RotorInputs,
 ) -> JerkMatrix {
+    jerk_model(geom, r_wb, inertia_inv, rotors).0
+}
+
+/// [`jerk_matrix`] together with the body wrench (f_b, tau_b) = A_alpha Omega (eq. 2.10), which
+/// the same wrench columns give for free.
+pub fn jerk_model(
+    geom: &Geometry,
+    r_wb: &Mat3,
+    inertia_inv: &Mat3,
+    rotors: &RotorInputs,
+) -> (JerkMatrix, Vec3, Vec3) {
     let mut a = JerkMatrix::zeros();
+    let (mut f_b, mut tau_b) = (Vec3::zeros(), Vec3::zeros());
     let r_over_m = r_wb / geom.mass_kg;
     for i in 0..N {
         let [f, t, df, dt] = wrench_column_and_dalpha(
@@ -78,14 +90,17 @@ pub fn jerk_matrix(
             rotors.lambda[i],
             rotors.dlambda_dalpha[i],
         );
+        let w = rotors.omega_sq[i];
+        f_b += f * w;
+        tau_b += t * w;
         a.fixed_view_mut::<3, 1>(0, i).copy_from(&(r_over_m * f));
         a.fixed_view_mut::<3, 1>(3, i).copy_from(&(inertia_inv * t));
         a.fixed_view_mut::<3, 1>(0, N + i)
-            .copy_from(&(r_over_m * df * rotors.omega_sq[i]));
+            .copy_from(&(r_over_m * df * w));
         a.fixed_view_mut::<3, 1>(3, N + i)
-            .copy_from(&(inertia_inv * dt * rotors.omega_sq[i]));
+            .copy_from(&(inertia_inv * dt * w));
     }
-    a
+    (a, f_b, tau_b)
 }
 
 /// (4.8) b = [R_dot F(alpha) Omega / m; 0], R_dot = R [omega_b]x. The thesis' simplified model
@@ -218,6 +233,22 @@ mod tests {
             assert!((a[(k, 1)] - force[k]).abs() < 1e-15);
             assert!((a[(3 + k, 1)] - torque[k]).abs() < 1e-15);
         }
+    }
+
+    #[test]
+    fn jerk_model_wrench_equals_the_body_wrench() {
+        let g = thesis();
+        let inv = g.inertia.try_inverse().unwrap();
+        let r = *nalgebra::Rotation3::from_euler_angles(0.1, -0.2, 0.3).matrix();
+        let rotors = RotorInputs {
+            alpha: [0.1, -0.2, 0.3, 0.0, 0.05, -0.4],
+            omega_sq: [3000.0, 3100.0, 3200.0, 3300.0, 3400.0, 3500.0],
+            lambda: [1.0, 1.1, 1.0, 1.05, 1.0, 1.0],
+            dlambda_dalpha: [0.0; 6],
+        };
+        let (_, f, t) = jerk_model(&g, &r, &inv, &rotors);
+        let (f2, t2) = g.body_wrench(&rotors.omega_sq, &rotors.alpha, &rotors.lambda);
+        assert!((f - f2).norm() < 1e-12 && (t - t2).norm() < 1e-12);
     }
 
     #[test]

@@ -99,6 +99,8 @@ pub struct Plant {
     pub env: RotorEnvironment,
     /// Broken actuators: a failed motor spins down and stays stopped, a stuck servo holds.
     pub health: crate::msg::ActuatorHealth,
+    /// The state, surfaces and derivative at the end of the last step (first-same-as-last).
+    fsal: Option<(PlantState, [SurfaceBelow; N], Derivative)>,
 }
 
 impl Plant {
@@ -131,6 +133,7 @@ impl Plant {
             state: initial,
             last_derivative: zero,
             health: crate::msg::ActuatorHealth::default(),
+            fsal: None,
             env: RotorEnvironment {
                 below: [SurfaceBelow {
                     top_z: 0.0,
@@ -259,7 +262,16 @@ impl Plant {
             })
         };
         let (axes_0, axes_half, axes_1) = (axes_at(0.0), axes_at(0.5), axes_at(1.0));
-        let k1 = self.evaluate(&s0, &axes_0, &w_rate, &a_rate).d;
+        // First same as last: the end derivative of the previous step is k1 of this one when the
+        // state and the surfaces below are unchanged (the rates enter only Omega_dot, alpha_dot).
+        let k1 = match &self.fsal {
+            Some((state, below, d)) if *state == s0 && *below == self.env.below => Derivative {
+                omega_sq_dot: w_rate,
+                alpha_dot: a_rate,
+                ..*d
+            },
+            _ => self.evaluate(&s0, &axes_0, &w_rate, &a_rate).d,
+        };
         let k2 = self
             .evaluate(&advance(&s0, &k1, dt / 2.0), &axes_half, &w_rate, &a_rate)
             .d;
@@ -281,6 +293,7 @@ impl Plant {
         let axes_end = if clamped { self.axes_b(&s) } else { axes_1 };
         let free = self.evaluate(&s, &axes_end, &w_rate, &a_rate);
         let contact = contact::resolve(&mut s, &self.world, self.gear_height, free.d.v_dot.z);
+        self.fsal = (!contact).then_some((s, self.env.below, free.d));
         self.state = s;
         let mut end = if contact {
             self.evaluate(&s, &axes_end, &w_rate, &a_rate)

@@ -122,3 +122,28 @@ fn the_vehicle_keeps_flying_with_a_tilt_servo_stuck_at_ten_degrees() {
         t.p_w
     );
 }
+
+#[test]
+fn a_state_that_overflows_stops_the_vehicle_and_telemetry_stays_finite() {
+    // An absurd spin rate overflows the gyroscopic term within one step.
+    let config = thesis_config();
+    let mut s = state([3270.0; 6]);
+    s.omega_b = Vec3::new(1e200, -1e200, 1e200);
+    let mut v = SimVehicle::flying_from(&config, s).unwrap();
+    v.step();
+    assert_eq!(v.phase(), Phase::Fault);
+    let t = v.telemetry();
+    let numbers = t
+        .p_w
+        .iter()
+        .chain(t.v_w.iter())
+        .chain(t.a_w.iter())
+        .chain(t.rotor_speed_rad_s.iter())
+        .chain(t.alpha.iter());
+    assert!(numbers.copied().all(f64::is_finite), "{t:?}");
+    assert!(t.energy_j.is_finite() && t.power_w.is_finite());
+    for _ in 0..100 {
+        v.step(); // stays stopped, no panic
+    }
+    assert_eq!(v.phase(), Phase::Fault);
+}

@@ -144,12 +144,24 @@ impl Plant {
                 height: [f64::INFINITY; N],
             },
         };
-        plant.refresh_environment();
-        let r_wb = *plant.state.q_wb.to_rotation_matrix().matrix();
-        let axes = plant.axes_b(&plant.state);
-        (plant.env.lambda, plant.env.height) = plant.lambdas(&plant.state, &r_wb, &axes);
-        plant.last_derivative = plant.evaluate(&plant.state, &axes, &[0.0; N], &[0.0; N]).d;
+        plant.settle();
         plant
+    }
+
+    /// Replaces the state (e.g. to restore the last finite one after a numerical fault).
+    pub fn reset_state(&mut self, state: PlantState) {
+        self.state = state;
+        self.settle();
+    }
+
+    /// Recomputes everything derived from the state: surfaces below, lambda, the derivative.
+    fn settle(&mut self) {
+        self.fsal = None;
+        self.refresh_environment();
+        let r_wb = *self.state.q_wb.to_rotation_matrix().matrix();
+        let axes = self.axes_b(&self.state);
+        (self.env.lambda, self.env.height) = self.lambdas(&self.state, &r_wb, &axes);
+        self.last_derivative = self.evaluate(&self.state, &axes, &[0.0; N], &[0.0; N]).d;
     }
 
     /// Centre of rotor i in W, m.

@@ -303,18 +303,19 @@ impl SimVehicle {
         if self.tick % self.control_every == 0 {
             self.control();
         }
-        let before = self.plant.state.omega_sq;
+        let before = self.plant.state;
         let dt = self.dt_ns as f64 * 1e-9;
         self.plant.step(&self.cmd, dt);
-        self.energy.add_step(
-            self.plant.geom.c_tau,
-            &before,
-            &self.plant.state.omega_sq,
-            dt,
-        );
         self.tick += 1;
         self.time = self.time + self.dt_ns;
-        if !self.state_is_finite() {
+        if self.state_is_finite() {
+            let after = &self.plant.state.omega_sq;
+            self.energy
+                .add_step(self.plant.geom.c_tau, &before.omega_sq, after, dt);
+        } else {
+            // Never let NaN reach telemetry or logs: keep the last finite state and stop.
+            tracing::error!(t = %self.time, "plant state became non-finite; stopping");
+            self.plant.reset_state(before);
             self.phase = Phase::Fault;
         }
     }

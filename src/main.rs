@@ -5,8 +5,10 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use tiltsim::config::{self, Config, Setup};
+use tiltsim::sim::fault::ScheduledFault;
 use tiltsim::sim::report::run_and_write;
 use tiltsim::sim::scenario::Mission;
+use tiltsim::sim::sweep::{Shard, Sweep, merge, run_shard};
 
 #[derive(Parser)]
 #[command(
@@ -43,9 +45,19 @@ enum Command {
         /// Only these setups (reference, extended-model, extended-control); default all three.
         #[arg(long = "setup")]
         setups: Vec<String>,
+        /// Inject an actuator fault: rotor3@t=20s, tilt2@t=5s (stuck where it is) or
+        /// tilt2=10deg@t=5s. Repeatable.
+        #[arg(long = "fault")]
+        faults: Vec<ScheduledFault>,
+        /// Run a sweep file (parameters x flights x setups x seeds) instead of NAME.
+        #[arg(long, conflicts_with_all = ["setups", "faults"])]
+        sweep: Option<PathBuf>,
+        /// With --sweep: run only jobs i, i+N, i+2N, ... (e.g. $SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT).
+        #[arg(long, default_value = "0/1", requires = "sweep")]
+        shard: Shard,
         /// A model file for the controller (e.g. identified.toml from `identify`): its [vehicle]
         /// and [model] replace what the controller believes; the plant keeps --config.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "sweep")]
         model: Option<PathBuf>,
     },
     /// Find what the nominal model misses in flight logs, name the effect, fit it, and write
@@ -68,6 +80,11 @@ enum Command {
         /// Control setup of the re-flight.
         #[arg(long, default_value = "extended-control")]
         setup: String,
+    },
+    /// Merge the shard files of a sweep (every DIR/shard-*.json) into DIR/summary.json and .md.
+    Merge {
+        /// The directory the shards wrote to.
+        dir: PathBuf,
     },
     /// Measure the cost of a physics + control step and real-time factors.
     Bench {
@@ -106,24 +123,6 @@ fn load_config(files: &[PathBuf]) -> Result<Config, config::ConfigError> {
     config::load(&refs)
 }
 
-fn select_missions(name: &str) -> Result<Vec<Mission>, Box<dyn std::error::Error + Send + Sync>> {
-    let builtin = Mission::builtin()?;
-    if name == "all" {
-        return Ok(builtin);
-    }
-    if let Some(m) = builtin.iter().find(|m| m.name == name) {
-        return Ok(vec![m.clone()]);
-    }
-    let path = PathBuf::from(name);
-    if path.exists() {
-        return Ok(vec![Mission::load(&path)?]);
-    }
-    Err(format!(
-        "unknown flight \"{name}\": expected flight1, flight2, flight3, all or a mission file"
-    )
-    .into())
-}
-
 fn parse_setups(names: &[String]) -> Result<Vec<Setup>, String> {
     if names.is_empty() {
         return Ok(Setup::ALL.to_vec());
@@ -159,7 +158,7 @@ fn identify(
     let mut result = tiltsim::ident::run(&logs, &vehicle, &opts, out)?;
     if let Some(name) = refly {
         let setup = parse_setups(&[setup.to_string()])?[0];
-        for mission in select_missions(name)? {
+        for mission in Mission::select(name)? {
             let before = tiltsim::sim::scenario::fly(config, &mission, setup, None)?.summary;
             let mut informed = config.clone();
             config::apply_model_file(&mut informed, &out.join("identified.toml"))?;
@@ -198,31 +197,65 @@ fn identify(
     Ok(())
 }
 
-fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+fn run(mut cli: Cli) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
     let config = load_config(&cli.config)?;
     let mut progress = |line: &str| eprintln!("{line}");
-    match cli.command.unwrap_or(Command::Run {
+    match cli.command.take().unwrap_or(Command::Run {
         out: PathBuf::from("out/run"),
     }) {
         Command::Run { out } => {
-            let missions = select_missions("flight1")?;
-            let runs = run_and_write(&config, &missions, &Setup::ALL, &out, &mut progress)?;
+            let missions = Mission::select("flight1")?;
+            let runs = run_and_write(&config, &missions, &Setup::ALL, &[], &out, &mut progress)?;
             println!("{}", tiltsim::sim::report::summary_markdown(&runs));
             eprintln!("logs and figures in {}", out.display());
+        }
+        Command::Scenario {
+            sweep: Some(sweep),
+            shard,
+            out,
+            ..
+        } => {
+            let sweep = Sweep::load(&sweep)?;
+            let refs: Vec<&std::path::Path> = cli.config.iter().map(|p| p.as_path()).collect();
+            let base = config::read_sources(&refs)?;
+            let path = run_shard(&base, &sweep, shard, &out, &mut progress)?;
+            eprintln!(
+                "shard {shard} of sweep \"{}\" written to {}",
+                sweep.name,
+                path.display()
+            );
+        }
+        Command::Merge { dir } => {
+            let m = merge(&dir)?;
+            eprintln!(
+                "sweep \"{}\": {} of {} jobs merged, {} missing, {} failed; summary in {}",
+                m.sweep,
+                m.results.len(),
+                m.jobs_total,
+                m.missing.len(),
+                m.failed.len(),
+                dir.join("summary.md").display()
+            );
+            if !m.missing.is_empty() {
+                return Err(format!("jobs missing from the shards: {:?}", m.missing).into());
+            }
         }
         Command::Scenario {
             name,
             out,
             setups,
+            faults,
+            sweep: None,
             model,
+            ..
         } => {
             let mut config = config;
             if let Some(m) = &model {
                 config::apply_model_file(&mut config, m)?;
             }
-            let missions = select_missions(&name)?;
+            let missions = Mission::select(&name)?;
             let setups = parse_setups(&setups)?;
-            let runs = run_and_write(&config, &missions, &setups, &out, &mut progress)?;
+            let runs = run_and_write(&config, &missions, &setups, &faults, &out, &mut progress)?;
             println!("{}", tiltsim::sim::report::summary_markdown(&runs));
             eprintln!(
                 "logs, figures, summary.md and summary.json in {}",

@@ -3,11 +3,13 @@
 //! the allocation (eq. 5.1-5.2) and the distance-dependent resting speed (eq. 5.7-5.10).
 
 use crate::config::{AccelerationFeedback, ControllerConfig, EffectsConfig, VehicleConfig};
-use crate::model::allocation::{RotorInputs, Vec6, jerk_drift, jerk_matrix, solve_allocation};
+use crate::model::allocation::{
+    JerkMatrix, RotorInputs, Vec6, Vec12, jerk_drift, jerk_model, solve_allocation,
+};
 use crate::model::cost::{CostParams, total_cost};
 use crate::model::proximity::{ProximityLaw, omega_rest_near_surface};
 use crate::model::{Geometry, Mat3, N, Rotors, Vec3};
-use crate::msg::{ActuatorCommand, Reference, StateEstimate};
+use crate::msg::{ActuatorCommand, ActuatorHealth, Reference, StateEstimate};
 use crate::world::World;
 
 use super::feedback::{
@@ -49,6 +51,7 @@ pub struct Controller {
     omega_min_sq: f64,
     /// Unit of Omega_dot in the allocation, (rad/s)^2 (see [`solve_allocation`]).
     omega_scale: f64,
+    health: ActuatorHealth,
     /// Terms of `[model]` beyond the thesis model (none by default).
     model_terms: Option<ModelTerms>,
     pub last: ControllerDiagnostics,
@@ -76,6 +79,7 @@ impl Controller {
             inertia_inv,
             omega_min_sq: gains.omega_min_rad_s.powi(2),
             omega_scale: omega_rest,
+            health: ActuatorHealth::default(),
             model_terms: None,
             last: ControllerDiagnostics {
                 omega_rest: [omega_rest; N],
@@ -94,6 +98,11 @@ impl Controller {
     pub fn with_model_effects(mut self, effects: &EffectsConfig) -> Controller {
         self.model_terms = ModelTerms::from_effects(effects, &self.geom);
         self
+    }
+
+    /// Tells the controller which actuators are broken; it allocates with the others.
+    pub fn set_actuator_health(&mut self, health: ActuatorHealth) {
+        self.health = health;
     }
 
     pub fn geometry(&self) -> &Geometry {
@@ -157,11 +166,20 @@ impl Controller {
             }
             extra = wrench;
         }
-        let (f_rotors, tau_rotors) = self.geom.body_wrench(&omega_sq, &alpha, &lambda);
+        // (4.8) A(alpha, Omega), with the body wrench of the same columns
+        let rotors = RotorInputs {
+            alpha,
+            omega_sq,
+            lambda,
+            dlambda_dalpha: dlambda,
+        };
+        let (a, f_rotors, tau_rotors) =
+            jerk_model(&self.geom, &est.r_wb, &self.inertia_inv, &rotors);
+        // the [model] wrench joins the rotors' (4.3) and the drift b of (4.8)
         let (f_b, tau_b) = (f_rotors + extra.force_b, tau_rotors + extra.torque_b);
+        let b = jerk_drift(&self.geom, &est.r_wb, &est.omega_b, &f_b);
         let (acc_w, omega_dot_b) = match self.gains.acceleration_feedback {
             // (4.3) the simplified model: p_ddot = -g e3 + R F(alpha) Omega / m, omega_dot = J^-1 tau
-            // (with the [model] wrench added to F(alpha) Omega)
             AccelerationFeedback::Model => (
                 est.r_wb * f_b / self.geom.mass_kg - Vec3::new(0.0, 0.0, self.geom.gravity),
                 self.inertia_inv * tau_b,
@@ -187,16 +205,6 @@ impl Controller {
             jerk_lin.x, jerk_lin.y, jerk_lin.z, jerk_ang.x, jerk_ang.y, jerk_ang.z,
         );
 
-        // (4.8) A(alpha, Omega) and b
-        let rotors = RotorInputs {
-            alpha,
-            omega_sq,
-            lambda,
-            dlambda_dalpha: dlambda,
-        };
-        let a = jerk_matrix(&self.geom, &est.r_wb, &self.inertia_inv, &rotors);
-        let b = jerk_drift(&self.geom, &est.r_wb, &est.omega_b, &f_b);
-
         // (4.14)-(4.19) z = -k_H [grad H; 0]
         let costs: [CostParams; N] = std::array::from_fn(|i| CostParams {
             k_h1: g.k_h1,
@@ -204,7 +212,9 @@ impl Controller {
             omega_min: self.omega_min_sq,
             omega_rest: omega_rest[i],
         });
-        let z = null_space_gradient(&costs, &omega_sq, g.k_h_step);
+        let mut z = null_space_gradient(&costs, &omega_sq, g.k_h_step);
+        let mut a = a;
+        remove_broken_actuators(&mut a, &mut z, &self.health);
 
         // (4.9) [Omega_dot; omega_alpha] = A^+ (v - b) + (I - A^+ A) z, in normalised actuator units
         let (u, ok) = match solve_allocation(&a, &(v - b), &z, self.omega_scale, g.damping) {
@@ -228,6 +238,22 @@ impl Controller {
             cmd.tilt_rate[i] = u[N + i];
         }
         cmd
+    }
+}
+
+/// Zeroes the columns of A (and the entries of z) that a broken actuator cannot act on: a failed
+/// rotor loses both its speed and its tilt column, a stuck servo its tilt column. The minimum-norm
+/// solution then gives those actuators exactly zero.
+fn remove_broken_actuators(a: &mut JerkMatrix, z: &mut Vec12, health: &ActuatorHealth) {
+    for i in 0..N {
+        if health.rotor_failed[i] {
+            a.column_mut(i).fill(0.0);
+            z[i] = 0.0;
+        }
+        if health.rotor_failed[i] || health.tilt_stuck[i] {
+            a.column_mut(N + i).fill(0.0);
+            z[N + i] = 0.0;
+        }
     }
 }
 

@@ -9,7 +9,7 @@ use plotters::prelude::*;
 
 use super::Identification;
 use super::residual::AXES;
-use crate::plot::{Panel, PlotError, draw_panel, draw_scatter, register_fonts};
+use crate::plot::{Panel, PlotError, draw_figure, draw_scatter, register_fonts};
 
 /// Points drawn at most per series (evenly thinned).
 const MAX_POINTS: usize = 4000;
@@ -49,20 +49,12 @@ pub fn draw_all(id: &Identification, dir: &Path) -> Result<Vec<PathBuf>, PlotErr
             message,
         }
     };
-    {
-        let e = err(&path);
-        let root = BitMapBackend::new(&path, (1100, 1500)).into_drawing_area();
-        root.fill(&WHITE).map_err(|x| e(format!("{x:?}")))?;
-        let root = root
-            .titled(
-                "residual wrench: nominal model and with the identified effects (held out)",
-                ("sans-serif", 20),
-            )
-            .map_err(|x| e(format!("{x:?}")))?;
-        let t_end = times.last().copied().unwrap_or(1.0).max(1e-3);
-        for (a, area) in root.split_evenly((6, 1)).iter().enumerate() {
-            let unit = if a < 3 { "N" } else { "N m" };
-            let series = vec![
+    let t_end = times.last().copied().unwrap_or(1.0).max(1e-3);
+    let panels: Vec<Panel> = (0..6)
+        .map(|a| Panel {
+            title: AXES[a],
+            y_label: if a < 3 { "N" } else { "N m" },
+            series: vec![
                 (
                     "nominal".to_string(),
                     thin(
@@ -83,16 +75,17 @@ pub fn draw_all(id: &Identification, dir: &Path) -> Result<Vec<PathBuf>, PlotErr
                             .collect::<Vec<_>>(),
                     ),
                 ),
-            ];
-            let panel = Panel {
-                title: AXES[a],
-                y_label: unit,
-                series,
-            };
-            draw_panel(area, &panel, t_end, &[]).map_err(&e)?;
-        }
-        root.present().map_err(|x| e(format!("{x:?}")))?;
-    }
+            ],
+        })
+        .collect();
+    draw_figure(
+        &path,
+        (1100, 1500),
+        "residual wrench: nominal model and with the identified effects (held out)",
+        &panels,
+        t_end,
+        &[],
+    )?;
     out.push(path);
     for (k, (f, contribution)) in id
         .selection

@@ -2,12 +2,13 @@
 //! differentiating a measured signal and smoothing a modelled derivative agree.
 //!
 //! * D is the slope at the window centre of the least-squares quadratic through the samples
-//!   (Savitzky-Golay with the log's real time stamps, so uneven rates are fine). On a symmetric
-//!   window it is exact for cubics.
+//!   (Savitzky-Golay with the log's real time stamps, so uneven rates are fine). It is exact for
+//!   quadratics; for smooth signals its error is O(w^2 x''') over a window of half width w.
 //! * S follows from D by the trapezoidal rule: D[x] = sum_j d_j (x_j - x_c) and each increment
 //!   x_{m+1} - x_m = h_m (x'_m + x'_{m+1}) / 2, so D[x] = S[x'] with
-//!   s_i = (W_{i-1} h_{i-1} + W_i h_i) / 2, W_m the partial sums of d. S sums to 1 and reproduces
-//!   quadratics up to the trapezoid error O(h^2 x''').
+//!   s_i = (W_{i-1} h_{i-1} + W_i h_i) / 2, W_m the partial sums of d. S sums to 1, reproduces
+//!   straight lines exactly and agrees with D up to the trapezoid error O(h^2 x''') per sample
+//!   interval h.
 //!
 //! Identification compares J D[omega] with S[tau_model] and m D[v] with S[R f_model]
 //! (or S[R m a_meas] when there is an accelerometer): the same filter on both sides, so a model
@@ -106,11 +107,11 @@ mod tests {
     }
 
     #[test]
-    fn derivative_is_exact_for_cubics_on_a_symmetric_window() {
+    fn derivative_is_exact_for_quadratics_on_a_symmetric_window() {
         let t = uniform(21, 0.01);
         let d = derivative_weights(&t, 10).unwrap();
-        let f = |x: f64| 2.0 - 3.0 * x + 4.0 * x * x + 5.0 * x * x * x;
-        let df = |x: f64| -3.0 + 8.0 * x + 15.0 * x * x;
+        let f = |x: f64| 2.0 - 3.0 * x + 4.0 * x * x;
+        let df = |x: f64| -3.0 + 8.0 * x;
         let got: f64 = d.iter().zip(&t).map(|(w, x)| w * f(*x)).sum();
         assert!((got - df(0.1)).abs() < 1e-9, "{got} vs {}", df(0.1));
         // the uniform-window weights are the textbook Savitzky-Golay ones: j / (dt sum j^2)
@@ -136,14 +137,14 @@ mod tests {
         let d = derivative_weights(&t, 4).unwrap();
         let s = consistent_smoothing_weights(&t, 4, &d);
         assert!((s.iter().sum::<f64>() - 1.0).abs() < 1e-12);
-        // x = sin(3t): D[x] and S[x'] agree to the trapezoid error
+        // x = sin(3t): D[x] and S[x'] agree to the trapezoid error, ~ h^2 |x'''| / 12 ~ 3e-4
         let dx: f64 = d.iter().zip(&t).map(|(w, x)| w * (3.0 * x).sin()).sum();
         let sx: f64 = s
             .iter()
             .zip(&t)
             .map(|(w, x)| w * 3.0 * (3.0 * x).cos())
             .sum();
-        assert!((dx - sx).abs() < 1e-4, "{dx} vs {sx}");
+        assert!((dx - sx).abs() < 1e-3, "{dx} vs {sx}");
         // a linear x' is reproduced exactly (trapezoid is exact for it)
         let lin: f64 = s.iter().zip(&t).map(|(w, x)| w * (2.0 + 5.0 * x)).sum();
         let dlin: f64 = d

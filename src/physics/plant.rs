@@ -100,6 +100,10 @@ pub struct Plant {
     /// Derivative at the end of the last step (accelerometer, angular acceleration).
     pub last_derivative: Derivative,
     pub env: RotorEnvironment,
+    /// Broken actuators: a failed motor spins down and stays stopped, a stuck servo holds.
+    pub health: crate::msg::ActuatorHealth,
+    /// The state, surfaces and derivative at the end of the last step (first-same-as-last).
+    fsal: Option<(PlantState, [SurfaceBelow; N], Derivative)>,
     /// Truth-only effects (`[plant.unmodelled]`); none unless [`Plant::with_unmodelled`].
     pub unmodelled: Unmodelled,
     imu: Imu,
@@ -144,6 +148,8 @@ impl Plant {
             body,
             state: initial,
             last_derivative: zero,
+            health: crate::msg::ActuatorHealth::default(),
+            fsal: None,
             env: RotorEnvironment {
                 below: [SurfaceBelow {
                     top_z: 0.0,
@@ -154,16 +160,29 @@ impl Plant {
                 height: [f64::INFINITY; N],
             },
         };
-        plant.refresh_environment();
-        let r_wb = *plant.state.q_wb.to_rotation_matrix().matrix();
-        let axes = plant.axes_b(&plant.state);
-        (plant.env.lambda, plant.env.height) = plant.lambdas(&plant.state, &r_wb, &axes);
-        plant.last_derivative = plant.evaluate(&plant.state, &axes, &[0.0; N], &[0.0; N]).d;
-        plant.last_imu = ImuSample {
-            specific_force_b: plant.specific_force_b(),
-            omega_b: plant.state.omega_b,
-        };
+        plant.settle();
         plant
+    }
+
+    /// Replaces the state (e.g. to restore the last finite one after a numerical fault).
+    pub fn reset_state(&mut self, state: PlantState) {
+        self.state = state;
+        self.settle();
+    }
+
+    /// Recomputes everything derived from the state: surfaces below, lambda, the derivative.
+    fn settle(&mut self) {
+        self.fsal = None;
+        self.refresh_environment();
+        let r_wb = *self.state.q_wb.to_rotation_matrix().matrix();
+        let axes = self.axes_b(&self.state);
+        (self.env.lambda, self.env.height) = self.lambdas(&self.state, &r_wb, &axes);
+        let axes = self.acting_axes_b(&axes);
+        self.last_derivative = self.evaluate(&self.state, &axes, &[0.0; N], &[0.0; N]).d;
+        self.last_imu = ImuSample {
+            specific_force_b: self.specific_force_b(),
+            omega_b: self.state.omega_b,
+        };
     }
 
     /// Adds the truth-only effects of `u`; `seed` (the simulation seed) seeds every noise source.
@@ -177,9 +196,10 @@ impl Plant {
             derive_seed(seed, seed_source::ACCELEROMETER),
             derive_seed(seed, seed_source::GYRO),
         );
-        let axes = self.acting_axes_b(&self.axes_b(&self.state));
-        self.last_derivative = self.evaluate(&self.state, &axes, &[0.0; N], &[0.0; N]).d;
-        self.last_imu = self.imu.sample(self.specific_force_b(), self.state.omega_b);
+        self.settle();
+        if !self.imu.is_ideal() {
+            self.last_imu = self.imu.sample(self.specific_force_b(), self.state.omega_b);
+        }
         self
     }
 
@@ -319,9 +339,20 @@ impl Plant {
                 l.tilt_min,
                 l.tilt_max,
             );
+            if self.health.rotor_failed[i] {
+                w_rate[i] = if s0.omega_sq[i] > 0.0 {
+                    -l.omega_sq_rate_max
+                } else {
+                    0.0
+                };
+            }
+            if self.health.tilt_stuck[i] {
+                a_rate[i] = 0.0;
+            }
         }
         self.refresh_environment();
-        if self.unmodelled.is_active() {
+        let truth_only = self.unmodelled.is_active();
+        if truth_only {
             let airspeed = (s0.v_w - self.unmodelled.wind.wind_w()).norm();
             let w_end: Rotors = std::array::from_fn(|i| s0.omega_sq[i] + w_rate[i] * dt);
             let a_end: Rotors = std::array::from_fn(|i| s0.alpha[i] + a_rate[i] * dt);
@@ -341,7 +372,19 @@ impl Plant {
             self.acting_axes_b(&axes_at(0.5)),
             self.acting_axes_b(&axes_at(1.0)),
         );
-        let k1 = self.evaluate(&s0, &axes_0, &w_rate, &a_rate).d;
+        // First same as last: the end derivative of the previous step is k1 of this one when the
+        // state and the surfaces below are unchanged (the rates enter only Omega_dot, alpha_dot).
+        // Truth-only actuator and wind states move between steps, so they always re-evaluate.
+        let k1 = match &self.fsal {
+            Some((state, below, d)) if !truth_only && *state == s0 && *below == self.env.below => {
+                Derivative {
+                    omega_sq_dot: w_rate,
+                    alpha_dot: a_rate,
+                    ..*d
+                }
+            }
+            _ => self.evaluate(&s0, &axes_0, &w_rate, &a_rate).d,
+        };
         let k2 = self
             .evaluate(&advance(&s0, &k1, dt / 2.0), &axes_half, &w_rate, &a_rate)
             .d;
@@ -367,6 +410,7 @@ impl Plant {
         };
         let free = self.evaluate(&s, &axes_end, &w_rate, &a_rate);
         let contact = contact::resolve(&mut s, &self.world, self.gear_height, free.d.v_dot.z);
+        self.fsal = (!contact).then_some((s, self.env.below, free.d));
         self.state = s;
         let mut end = if contact {
             self.evaluate(&s, &axes_end, &w_rate, &a_rate)
@@ -382,7 +426,7 @@ impl Plant {
         self.env.lambda = end.lambda;
         self.env.height = end.height;
         self.last_derivative = end.d;
-        if self.unmodelled.is_active() {
+        if truth_only {
             self.unmodelled
                 .step_after(self.geom.c_tau, &self.state.omega_sq, dt);
         }

@@ -7,6 +7,7 @@ use serde::Serialize;
 use toml::Table;
 
 use super::SimVehicle;
+use super::fault::ScheduledFault;
 use crate::config::reader::{Origins, Section};
 use crate::config::{Config, ConfigError, Setup, WorldConfig, read_world};
 use crate::control::Pose;
@@ -125,6 +126,28 @@ impl Mission {
         Mission::parse(&file, &text)
     }
 
+    /// A builtin flight by name (`flight1`..`flight3`), `all` of them, or a mission file path.
+    pub fn select(name: &str) -> Result<Vec<Mission>, ConfigError> {
+        let builtin = Mission::builtin()?;
+        if name == "all" {
+            return Ok(builtin);
+        }
+        if let Some(m) = builtin.iter().find(|m| m.name == name) {
+            return Ok(vec![m.clone()]);
+        }
+        let path = Path::new(name);
+        if path.exists() {
+            return Ok(vec![Mission::load(path)?]);
+        }
+        Err(ConfigError::Invalid(vec![crate::config::ConfigIssue {
+            file: name.to_string(),
+            key: "flight".into(),
+            reason: format!(
+                "unknown flight \"{name}\": expected flight1, flight2, flight3, all or a mission file"
+            ),
+        }]))
+    }
+
     /// The embedded thesis flights.
     pub fn builtin() -> Result<Vec<Mission>, ConfigError> {
         BUILTIN_MISSIONS
@@ -197,6 +220,19 @@ pub fn fly(
     setup: Setup,
     log: Option<&mut dyn Write>,
 ) -> Result<RunResult, Box<dyn std::error::Error + Send + Sync>> {
+    fly_with_faults(config, mission, setup, &[], log)
+}
+
+/// [`fly`] with actuator faults injected at their times.
+pub fn fly_with_faults(
+    config: &Config,
+    mission: &Mission,
+    setup: Setup,
+    faults: &[ScheduledFault],
+    log: Option<&mut dyn Write>,
+) -> Result<RunResult, Box<dyn std::error::Error + Send + Sync>> {
+    let mut pending: Vec<ScheduledFault> = faults.to_vec();
+    pending.sort_by_key(|f| std::cmp::Reverse(f.at));
     let mut config = config.clone();
     config.controller.setup = setup;
     if let Some(w) = &mission.world {
@@ -271,6 +307,11 @@ pub fn fly(
         }
         if vehicle.time() >= end || vehicle.phase() == super::Phase::Fault {
             break;
+        }
+        while pending.last().is_some_and(|f| f.at <= vehicle.time()) {
+            if let Some(f) = pending.pop() {
+                vehicle.inject_fault(f.fault);
+            }
         }
         vehicle.step();
         tick += 1;

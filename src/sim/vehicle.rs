@@ -3,6 +3,7 @@
 use nalgebra::UnitQuaternion;
 
 use super::Telemetry;
+use super::fault::Fault;
 use crate::config::Config;
 use crate::control::{Controller, Pose, Trajectory};
 use crate::model::energy::{EnergyMeter, total_power};
@@ -192,6 +193,25 @@ impl SimVehicle {
         )
     }
 
+    /// Breaks an actuator now. The plant obeys at once; the controller is told at once too, as
+    /// the ESC or servo telemetry of a real vehicle would report it.
+    pub fn inject_fault(&mut self, fault: Fault) {
+        let mut health = self.plant.health;
+        match fault {
+            Fault::RotorFailure { rotor } => health.rotor_failed[rotor] = true,
+            Fault::TiltStuck { rotor, angle_rad } => {
+                health.tilt_stuck[rotor] = true;
+                if let Some(a) = angle_rad {
+                    let l = &self.plant.limits;
+                    self.plant.state.alpha[rotor] = a.clamp(l.tilt_min, l.tilt_max);
+                }
+            }
+        }
+        tracing::warn!(t = %self.time, %fault, "actuator fault injected");
+        self.plant.health = health;
+        self.controller.set_actuator_health(health);
+    }
+
     /// The current pose of the vehicle (truth).
     pub fn pose(&self) -> Pose {
         let s = &self.plant.state;
@@ -288,18 +308,19 @@ impl SimVehicle {
         if self.tick % self.control_every == 0 {
             self.control();
         }
-        let before = self.plant.state.omega_sq;
+        let before = self.plant.state;
         let dt = self.dt_ns as f64 * 1e-9;
         self.plant.step(&self.cmd, dt);
-        self.energy.add_step(
-            self.plant.geom.c_tau,
-            &before,
-            &self.plant.state.omega_sq,
-            dt,
-        );
         self.tick += 1;
         self.time = self.time + self.dt_ns;
-        if !self.state_is_finite() {
+        if self.state_is_finite() {
+            let after = &self.plant.state.omega_sq;
+            self.energy
+                .add_step(self.plant.geom.c_tau, &before.omega_sq, after, dt);
+        } else {
+            // Never let NaN reach telemetry or logs: keep the last finite state and stop.
+            tracing::error!(t = %self.time, "plant state became non-finite; stopping");
+            self.plant.reset_state(before);
             self.phase = Phase::Fault;
         }
     }

@@ -78,3 +78,52 @@ fn debug_rate_limit() {
         s.len()
     );
 }
+
+#[test]
+#[ignore]
+fn debug_two_effects() {
+    let config = truth(
+        "[plant.unmodelled]\nrotor_thrust_factors = [1.0, 1.0, 1.0, 1.0, 0.96, 1.0]\n\
+         [plant.unmodelled.ground_effect]\nlaw = \"cheeseman-bennett\"\nstrength = 1.0\n",
+    );
+    let logs = [fly_log(&config, &heights_over_ground(), Setup::Reference)];
+    let r = identify("dbg-two", &logs, &config);
+    show(&r);
+    eprintln!("{:?}", r.selection_steps);
+}
+
+#[test]
+#[ignore]
+fn debug_cb_profile() {
+    use tiltsim::ident::candidates::{Library, Term};
+    use tiltsim::ident::residual::FitData;
+    let config = truth(
+        "[plant.unmodelled]\nrotor_thrust_factors = [1.0, 1.0, 1.0, 1.0, 0.96, 1.0]\n\
+         [plant.unmodelled.ground_effect]\nlaw = \"cheeseman-bennett\"\nstrength = 1.0\n",
+    );
+    let log = fly_log(&config, &heights_over_ground(), Setup::Reference);
+    let signals = tiltsim::ident::read_signals(&[log], &config.vehicle).unwrap();
+    let geom = tiltsim::model::Geometry::from_config(&config.vehicle);
+    let data = FitData::build(&signals, &geom, tiltsim::ident::layout(&Default::default()));
+    let lib = Library::new(&data);
+    for k in [0.0, 0.1, 0.5, 1.0] {
+        for smooth in [true, false] {
+            lib.set_smoothed(smooth);
+            let c = lib.columns(
+                &Term::GroundCheesemanBennett,
+                &[k],
+                &tiltsim::model::Vec3::zeros(),
+            );
+            let col = c.fixed.unwrap();
+            let mut sse = [0.0; 6];
+            for p in 0..data.len() {
+                for a in 0..6 {
+                    let y = data.y[p][a] * data.weights[a];
+                    let x = col.at(p, a);
+                    sse[a] += (y - x).powi(2);
+                }
+            }
+            eprintln!("k {k} smooth {smooth}: {:?}", sse.map(|x| x as i64));
+        }
+    }
+}

@@ -878,7 +878,8 @@ impl<'a> Library<'a> {
             Term::TorqueBias(_) | Term::Generic(..) | Term::GenericWithMean(..) => Ok(()),
             Term::ThrustCoefficient => within(v(1), 0.5, 1.5, "thrust factor"),
             Term::Mass => within(v(0) / g.mass_kg, 0.5, 2.0, "mass / nominal"),
-            Term::RotorThrustLoss(_) => within(v(0), 0.2, 1.05, "rotor thrust factor"),
+            // a damaged rotor loses thrust: a factor above 1 is not this effect
+            Term::RotorThrustLoss(_) => within(v(0), 0.2, 1.005, "rotor thrust factor"),
             Term::ComOffset => {
                 let norm = (v(0).powi(2) + v(1).powi(2) + v(2).powi(2)).sqrt();
                 within(norm, 0.0, 0.5 * arm, "|CoM offset| (m)")

@@ -343,6 +343,7 @@ pub fn select(lib: &Library) -> Selection {
     let mut steps = Vec::new();
     let mut rejected: Vec<(String, String)> = Vec::new();
     let mut solo_gain: HashMap<Term, f64> = HashMap::new();
+    let mut last_gain: HashMap<Term, f64> = HashMap::new();
     let terms = lib.terms();
     let first_threshold = (MIN_RELATIVE_GAIN * current).max(MIN_GAIN_PER_AXIS_POINT * points_axes);
     for step in 0..MAX_TERMS {
@@ -351,11 +352,12 @@ pub fn select(lib: &Library) -> Selection {
             if model.has(t) {
                 continue;
             }
-            // nonlinear laws that explained nothing alone are not searched again
+            // nonlinear laws are searched at the first two steps (an effect masked by another
+            // shows once that one is in), later only if they helped at their last search
             let searched = !t.hyper(data).is_empty();
-            if step > 0
+            if step > 1
                 && searched
-                && solo_gain.get(t).copied().unwrap_or(0.0) < 0.25 * first_threshold
+                && last_gain.get(t).copied().unwrap_or(0.0) < 0.25 * first_threshold
             {
                 continue;
             }
@@ -366,6 +368,7 @@ pub fn select(lib: &Library) -> Selection {
             if step == 0 {
                 solo_gain.insert(*t, current - cv.sse);
             }
+            last_gain.insert(*t, current - cv.sse);
             trials.push(Trial {
                 label: t.label(),
                 term: Some(*t),

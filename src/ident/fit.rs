@@ -293,7 +293,9 @@ pub fn fitted_sse(stats: &[BlockStats]) -> f64 {
     total.sse(&solve(&total.xtx, &total.xty))
 }
 
-/// Minimises f over [lo, hi] by golden-section search with `iterations` steps.
+/// Minimises f over [lo, hi] by golden-section search with `iterations` steps, then one
+/// parabolic step through the final bracket (so that the result moves continuously with f, as
+/// the jackknife needs).
 pub fn golden_section(
     f: &mut dyn FnMut(f64) -> f64,
     lo: f64,
@@ -320,7 +322,24 @@ pub fn golden_section(
             fd = f(d);
         }
     }
-    if fc < fd { (c, fc) } else { (d, fd) }
+    let (x, fx) = if fc < fd { (c, fc) } else { (d, fd) };
+    let h = 0.5 * (b - a);
+    if h <= 0.0 {
+        return (x, fx);
+    }
+    let (xl, xr) = ((x - h).max(lo), (x + h).min(hi));
+    let (fl, fr) = (f(xl), f(xr));
+    // vertex of the parabola through (xl, fl), (x, fx), (xr, fr)
+    let num = (x - xl).powi(2) * (fx - fr) - (x - xr).powi(2) * (fx - fl);
+    let den = (x - xl) * (fx - fr) - (x - xr) * (fx - fl);
+    if den.abs() > 0.0 {
+        let v = (x - 0.5 * num / den).clamp(xl, xr);
+        let fv = f(v);
+        if fv <= fx {
+            return (v, fv);
+        }
+    }
+    (x, fx)
 }
 
 /// Nelder-Mead minimisation of f from `start` with initial step `step`.

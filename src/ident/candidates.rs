@@ -326,12 +326,12 @@ impl Term {
             }
             // the fit is sharply peaked at the true limit (a lower limit accumulates deficits)
             Term::TiltRateLimit(_) => vec![Hyper {
-                grid: 33,
+                grid: 21,
                 ..h("rate_limit_rad_s", "rad/s", 0.2, 10.0, true)
             }],
             Term::TiltBacklash(_) => vec![h("width_rad", "rad", 0.002, 0.25, true)],
             Term::TiltBias(_) => vec![Hyper {
-                grid: 29,
+                grid: 15,
                 ..h("bias_rad", "rad", -0.35, 0.35, false)
             }],
             Term::VoltageSag => {
@@ -378,6 +378,8 @@ pub struct Library<'a> {
     /// evaluated at the window centre (a cheap approximation for searching nonlinear
     /// parameters; the selected value is then refined and scored with smoothed columns).
     smoothed: Cell<bool>,
+    /// Per log, the samples that some fit point's window uses.
+    in_window: Vec<Vec<bool>>,
 }
 
 /// The sample at fit point p.
@@ -438,6 +440,15 @@ impl<'a> Library<'a> {
             generic_mean,
             n,
             smoothed: Cell::new(true),
+            in_window: {
+                let mut m: Vec<Vec<bool>> =
+                    data.signals.iter().map(|s| vec![false; s.len()]).collect();
+                for p in 0..data.len() {
+                    let (win, _) = data.window(p);
+                    m[data.points[p].log][win].fill(true);
+                }
+                m
+            },
             all_tilt: data.signals.iter().all(|s| s.has_tilt),
             any_surface: data.signals.iter().any(|s| s.has_surface_distance),
         }
@@ -493,16 +504,6 @@ impl<'a> Library<'a> {
         self.smoothed.set(smoothed);
     }
 
-    /// The wrench given per sample of point p's window, smoothed like the residual, or only at
-    /// the centre when searching.
-    fn window_eval(&self, p: usize, mut at: impl FnMut(usize) -> [f64; 6]) -> [f64; 6] {
-        if self.smoothed.get() {
-            self.data.smooth_wrench(p, at)
-        } else {
-            at(self.data.points[p].k)
-        }
-    }
-
     /// Whether the logs give heights above a surface (else heights are z above z = 0).
     pub fn has_surface_distance(&self) -> bool {
         self.any_surface
@@ -529,35 +530,55 @@ impl<'a> Library<'a> {
     fn per_point(&self, wind_w: &Vec3, f: impl Fn(&Signals, usize, &TermContext) -> Wrench) -> Col {
         let geom = self.data.geom;
         let n = self.n;
+        self.column_from_samples(|log, k| {
+            let s = &self.data.signals[log];
+            let r = &s.r_wb[k];
+            let ctx = TermContext {
+                geom,
+                r_wb: r,
+                v_air_b: r.transpose() * (s.v_w[k] - wind_w),
+                omega_b: s.omega_b[k],
+                omega_sq: s.rotors(&s.omega_sq, k),
+                axes_b: &self.axes[log][k * n..(k + 1) * n],
+                lambda: s.rotors(&s.lambda, k),
+                height_below_m: s.rotors(&s.height, k),
+                hub_z_w: s.rotors(&s.hub_z, k),
+            };
+            let w = f(s, k, &ctx);
+            [
+                w.force_b.x,
+                w.force_b.y,
+                w.force_b.z,
+                w.torque_b.x,
+                w.torque_b.y,
+                w.torque_b.z,
+            ]
+        })
+    }
+
+    /// A column from a body wrench given per sample (`at(log, k)`): smoothed over every point's
+    /// window like the residual (each sample computed once), or at the window centres only.
+    fn column_from_samples(&self, at: impl Fn(usize, usize) -> [f64; 6]) -> Col {
+        let points = &self.data.points;
+        if !self.smoothed.get() {
+            return Col::Full(points.iter().map(|fp| at(fp.log, fp.k)).collect());
+        }
+        let values: Vec<Vec<[f64; 6]>> = self
+            .in_window
+            .iter()
+            .enumerate()
+            .map(|(log, used)| {
+                used.iter()
+                    .enumerate()
+                    .map(|(k, u)| if *u { at(log, k) } else { [0.0; 6] })
+                    .collect()
+            })
+            .collect();
         Col::Full(
-            (0..self.data.len())
+            (0..points.len())
                 .map(|p| {
-                    let fp = self.data.points[p];
-                    let s = &self.data.signals[fp.log];
-                    let axes = &self.axes[fp.log];
-                    self.window_eval(p, |k| {
-                        let r = &s.r_wb[k];
-                        let ctx = TermContext {
-                            geom,
-                            r_wb: r,
-                            v_air_b: r.transpose() * (s.v_w[k] - wind_w),
-                            omega_b: s.omega_b[k],
-                            omega_sq: s.rotors(&s.omega_sq, k),
-                            axes_b: &axes[k * n..(k + 1) * n],
-                            lambda: s.rotors(&s.lambda, k),
-                            height_below_m: s.rotors(&s.height, k),
-                            hub_z_w: s.rotors(&s.hub_z, k),
-                        };
-                        let w = f(s, k, &ctx);
-                        [
-                            w.force_b.x,
-                            w.force_b.y,
-                            w.force_b.z,
-                            w.torque_b.x,
-                            w.torque_b.y,
-                            w.torque_b.z,
-                        ]
-                    })
+                    let v = &values[points[p].log];
+                    self.data.smooth_wrench(p, |k| v[k])
                 })
                 .collect(),
         )
@@ -632,32 +653,25 @@ impl<'a> Library<'a> {
             let (f, t) = geom.wrench_column(i, alpha, lambda);
             [f.x, f.y, f.z, t.x, t.y, t.z].map(|x| x * omega_sq.max(0.0))
         };
-        Col::Full(
-            (0..self.data.len())
-                .map(|p| {
-                    let fp = self.data.points[p];
-                    let s = &self.data.signals[fp.log];
-                    self.window_eval(p, |k| {
-                        let mut w = [0.0; 6];
-                        for (ri, &i) in rotors.iter().enumerate() {
-                            let (w0, a0, l) = (
-                                s.omega_sq[k * n + i],
-                                s.alpha[k * n + i],
-                                s.lambda[k * n + i],
-                            );
-                            let x = filtered[fp.log][ri][k];
-                            let (w1, a1) = if tilt { (w0, x) } else { (x, a0) };
-                            let new = rotor_wrench(i, w1, a1, l);
-                            let old = rotor_wrench(i, w0, a0, l);
-                            for a in 0..6 {
-                                w[a] += new[a] - old[a];
-                            }
-                        }
-                        w
-                    })
-                })
-                .collect(),
-        )
+        self.column_from_samples(|log, k| {
+            let s = &self.data.signals[log];
+            let mut w = [0.0; 6];
+            for (ri, &i) in rotors.iter().enumerate() {
+                let (w0, a0, l) = (
+                    s.omega_sq[k * n + i],
+                    s.alpha[k * n + i],
+                    s.lambda[k * n + i],
+                );
+                let x = filtered[log][ri][k];
+                let (w1, a1) = if tilt { (w0, x) } else { (x, a0) };
+                let new = rotor_wrench(i, w1, a1, l);
+                let old = rotor_wrench(i, w0, a0, l);
+                for a in 0..6 {
+                    w[a] += new[a] - old[a];
+                }
+            }
+            w
+        })
     }
 
     /// The columns of `term` for nonlinear parameters `theta` and wind `wind_w` (weighted).

@@ -163,10 +163,18 @@ pub fn run(
     let start = Instant::now();
     let signals = read_signals(logs, vehicle)?;
     let geom = Geometry::from_config(vehicle);
+    tracing::debug!(seconds = start.elapsed().as_secs_f64(), "signals read");
     let data = FitData::build(&signals, &geom, layout(opts));
     check_size(&data)?;
+    tracing::debug!(
+        seconds = start.elapsed().as_secs_f64(),
+        points = data.len(),
+        "residual built"
+    );
     let library = Library::new(&data);
+    tracing::debug!(seconds = start.elapsed().as_secs_f64(), "library built");
     let mut id = identify(&signals, &data, &library, vehicle);
+    tracing::debug!(seconds = start.elapsed().as_secs_f64(), "selection done");
     id.elapsed_s = start.elapsed().as_secs_f64();
     let report = report::build(&id);
     report::write_files(&id, &report, out)?;

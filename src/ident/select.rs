@@ -41,8 +41,10 @@ pub const AMBIGUITY: f64 = 0.9;
 pub const MAX_TERMS: usize = 8;
 /// Golden-section steps after the grid of a nonlinear search (centre-only columns), and then
 /// with smoothed columns in a narrower bracket.
-const GOLDEN_STEPS: usize = 14;
+const GOLDEN_STEPS: usize = 8;
 const REFINE_STEPS: usize = 7;
+/// Nonlinear laws refined with smoothed columns per selection step (the best screened ones).
+const REFINED_PER_STEP: usize = 4;
 /// A nonlinear parameter this close to its search limit (fraction of the range, in the search
 /// coordinate) is not trusted: the optimum may lie outside.
 const EDGE: f64 = 0.01;
@@ -251,6 +253,65 @@ impl<'a> Scorer<'a> {
         (yty - 2.0 * theta.dot(&xty) + theta.dot(&(&xtx * &theta))).max(0.0)
     }
 
+    /// The base model's assembled columns and normal equations over all data, for searches
+    /// that add one term at many trial parameters.
+    fn base_fit(&mut self, base: &Model) -> BaseFit {
+        let a = self.assemble(base);
+        let all = 0..self.data.len();
+        let p = a.cols.len();
+        let mut xtx = nalgebra::DMatrix::zeros(p, p);
+        let mut xty = DVector::zeros(p);
+        for i in 0..p {
+            xty[i] = a.cols[i].dot_y(&a.y, all.clone());
+            for j in 0..=i {
+                let d = a.cols[i].dot(&a.cols[j], all.clone());
+                xtx[(i, j)] = d;
+                xtx[(j, i)] = d;
+            }
+        }
+        let yty =
+            a.y.iter()
+                .map(|v| v.iter().map(|x| x * x).sum::<f64>())
+                .sum();
+        BaseFit { a, xtx, xty, yty }
+    }
+
+    /// Fitted sum of squares of the base plus `term` at `theta`, over all data.
+    fn fitted_extended(&mut self, base: &BaseFit, term: Term, theta: &[f64], wind: &Vec3) -> f64 {
+        let c = self.lib.columns(&term, theta, wind);
+        let all = 0..self.data.len();
+        let (p, q) = (base.a.cols.len(), c.free.len());
+        let mut xtx = nalgebra::DMatrix::zeros(p + q, p + q);
+        xtx.view_mut((0, 0), (p, p)).copy_from(&base.xtx);
+        let mut xty = DVector::zeros(p + q);
+        xty.rows_mut(0, p).copy_from(&base.xty);
+        let mut yty = base.yty;
+        if let Some(o) = &c.fixed {
+            // y' = y - o: X^T y' = X^T y - X^T o, y'^T y' = y^T y - 2 y^T o + o^T o
+            for i in 0..p {
+                xty[i] -= base.a.cols[i].dot(o, all.clone());
+            }
+            yty += o.dot(o, all.clone()) - 2.0 * o.dot_y(&base.a.y, all.clone());
+        }
+        for (k, col) in c.free.iter().enumerate() {
+            let r = p + k;
+            for i in 0..p {
+                let d = col.dot(&base.a.cols[i], all.clone());
+                xtx[(r, i)] = d;
+                xtx[(i, r)] = d;
+            }
+            for (k2, col2) in c.free.iter().enumerate().take(k + 1) {
+                let d = col.dot(col2, all.clone());
+                xtx[(r, p + k2)] = d;
+                xtx[(p + k2, r)] = d;
+            }
+            xty[r] = col.dot_y(&base.a.y, all.clone())
+                - c.fixed.as_ref().map_or(0.0, |o| col.dot(o, all.clone()));
+        }
+        let t = solve(&xtx, &xty);
+        (yty - 2.0 * t.dot(&xty) + t.dot(&(&xtx * &t))).max(0.0)
+    }
+
     /// Best nonlinear parameters of `term` added to `base` (grid, then golden section), fitted
     /// on all blocks but `skip`. `around` narrows the search to a bracket about a known value.
     fn profile(
@@ -260,16 +321,67 @@ impl<'a> Scorer<'a> {
         skip: Option<usize>,
         around: Option<&[f64]>,
     ) -> Vec<f64> {
-        let hyper = term.hyper(self.data);
-        let Some(h) = hyper.first().copied() else {
-            return Vec::new();
+        let theta = match around {
+            Some(a) => a.to_vec(),
+            None => self.search(base, term),
         };
+        self.refine_theta(base, term, skip, &theta, around.is_some())
+    }
+
+    /// The search coordinate of a term's first nonlinear parameter: (to, from, lo, hi, spacing).
+    fn coordinate(&self, term: Term) -> Option<(fn(f64) -> f64, fn(f64) -> f64, f64, f64, f64)> {
+        let h = term.hyper(self.data).first().copied()?;
         let (to, from): (fn(f64) -> f64, fn(f64) -> f64) = if h.log {
             (f64::ln, f64::exp)
         } else {
             (|x| x, |x| x)
         };
-        let (mut lo, mut hi) = (to(h.lo), to(h.hi));
+        let (lo, hi) = (to(h.lo), to(h.hi));
+        Some((to, from, lo, hi, (hi - lo) / (h.grid.max(3) - 1) as f64))
+    }
+
+    /// Grid search of a term's nonlinear parameter on all data with centre-only columns
+    /// (cheap), then a few golden-section steps between the grid neighbours;
+    /// [`Scorer::refine_theta`] refines the best candidates with smoothed columns.
+    fn search(&mut self, base: &Model, term: Term) -> Vec<f64> {
+        let Some((_, from, lo, hi, span)) = self.coordinate(term) else {
+            return Vec::new();
+        };
+        self.lib.set_smoothed(false);
+        let fit = self.base_fit(base);
+        let wind = base.wind();
+        let objective = |x: f64, me: &mut Scorer| me.fitted_extended(&fit, term, &[from(x)], &wind);
+        let grid: Vec<f64> = std::iter::successors(Some(lo), |x| Some(x + span))
+            .take_while(|x| *x <= hi + 0.5 * span)
+            .collect();
+        let values: Vec<f64> = grid.iter().map(|x| objective(*x, self)).collect();
+        let best = (0..grid.len())
+            .min_by(|a, b| values[*a].total_cmp(&values[*b]))
+            .unwrap_or(0);
+        let (a, b) = (
+            grid[best.saturating_sub(1)],
+            grid[(best + 1).min(grid.len() - 1)],
+        );
+        let (x, _) = golden_section(&mut |x| objective(x, self), a, b, GOLDEN_STEPS);
+        self.lib.set_smoothed(true);
+        vec![from(x)]
+    }
+
+    /// Golden-section refinement with smoothed columns in a bracket about `theta` (a quarter of
+    /// the grid spacing on each side after a search, a whole spacing when re-fitting), fitted on
+    /// all blocks but `skip`.
+    fn refine_theta(
+        &mut self,
+        base: &Model,
+        term: Term,
+        skip: Option<usize>,
+        theta: &[f64],
+        wide: bool,
+    ) -> Vec<f64> {
+        let (Some((to, from, lo, hi, span)), Some(c)) = (self.coordinate(term), theta.first())
+        else {
+            return theta.to_vec();
+        };
         let objective = |x: f64, me: &mut Scorer| {
             me.fitted(
                 &base.with(Selected {
@@ -279,28 +391,10 @@ impl<'a> Scorer<'a> {
                 skip,
             )
         };
-        let grid_n = h.grid.max(3);
-        let span = (hi - lo) / (grid_n - 1) as f64;
-        let (range_lo, range_hi) = (lo, hi);
-        let x = if let Some(c) = around.and_then(|a| a.first()) {
-            to(*c)
-        } else {
-            // search with centre-only columns (cheap), then refine below with smoothed ones
-            self.lib.set_smoothed(false);
-            let grid: Vec<f64> = (0..grid_n).map(|k| lo + span * k as f64).collect();
-            let values: Vec<f64> = grid.iter().map(|x| objective(*x, self)).collect();
-            let best = (0..grid_n)
-                .min_by(|a, b| values[*a].total_cmp(&values[*b]))
-                .unwrap_or(0);
-            lo = grid[best.saturating_sub(1)];
-            hi = grid[(best + 1).min(grid_n - 1)];
-            let (x, _) = golden_section(&mut |x| objective(x, self), lo, hi, GOLDEN_STEPS);
-            self.lib.set_smoothed(true);
-            x
-        };
-        let half = if around.is_some() { span } else { 0.25 * span };
-        let (lo, hi) = ((x - half).max(range_lo), (x + half).min(range_hi));
-        let (x, _) = golden_section(&mut |x| objective(x, self), lo, hi, REFINE_STEPS);
+        let half = if wide { span } else { 0.25 * span };
+        let x = to(*c);
+        let (a, b) = ((x - half).max(lo), (x + half).min(hi));
+        let (x, _) = golden_section(&mut |x| objective(x, self), a, b, REFINE_STEPS);
         vec![from(x)]
     }
 
@@ -319,6 +413,14 @@ impl<'a> Scorer<'a> {
         );
         Vec3::new(best[0], best[1], 0.0)
     }
+}
+
+/// A base model's assembled columns and normal equations over all data.
+struct BaseFit {
+    a: Assembled,
+    xtx: nalgebra::DMatrix<f64>,
+    xty: DVector<f64>,
+    yty: f64,
 }
 
 /// What a candidate step would give.
@@ -348,6 +450,7 @@ pub fn select(lib: &Library) -> Selection {
     let first_threshold = (MIN_RELATIVE_GAIN * current).max(MIN_GAIN_PER_AXIS_POINT * points_axes);
     for step in 0..MAX_TERMS {
         let mut trials: Vec<Trial> = Vec::new();
+        let mut screened: Vec<(f64, Model)> = Vec::new();
         for t in &terms {
             if model.has(t) {
                 continue;
@@ -361,8 +464,24 @@ pub fn select(lib: &Library) -> Selection {
             {
                 continue;
             }
-            let theta = scorer.profile(&model, *t, None, None);
-            let trial_model = model.with(Selected { term: *t, theta });
+            if searched {
+                // screen with centre-only columns; the best few are refined below
+                let theta = scorer.search(&model, *t);
+                let trial_model = model.with(Selected { term: *t, theta });
+                scorer.lib.set_smoothed(false);
+                let sse = scorer.cv(&trial_model).0.sse;
+                scorer.lib.set_smoothed(true);
+                screened.push((sse, trial_model));
+                if step == 0 {
+                    solo_gain.insert(*t, current - sse);
+                }
+                last_gain.insert(*t, current - sse);
+                continue;
+            }
+            let trial_model = model.with(Selected {
+                term: *t,
+                theta: Vec::new(),
+            });
             let (cv, a) = scorer.cv(&trial_model);
             tracing::debug!(step, term = %t.label(), heldout_sse = cv.sse, "candidate");
             if step == 0 {
@@ -372,6 +491,32 @@ pub fn select(lib: &Library) -> Selection {
             trials.push(Trial {
                 label: t.label(),
                 term: Some(*t),
+                sse: cv.sse,
+                cv,
+                assembled_spans: a.spans,
+                model: trial_model,
+            });
+        }
+        // the best screened nonlinear laws: refined and scored with smoothed columns
+        screened.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for (_, screened_model) in screened.into_iter().take(REFINED_PER_STEP) {
+            let Some(last) = screened_model.terms.last().cloned() else {
+                continue;
+            };
+            let theta = scorer.refine_theta(&model, last.term, None, &last.theta, false);
+            let trial_model = model.with(Selected {
+                term: last.term,
+                theta,
+            });
+            let (cv, a) = scorer.cv(&trial_model);
+            tracing::debug!(step, term = %last.term.label(), heldout_sse = cv.sse, "candidate");
+            if step == 0 {
+                solo_gain.insert(last.term, current - cv.sse);
+            }
+            last_gain.insert(last.term, current - cv.sse);
+            trials.push(Trial {
+                label: last.term.label(),
+                term: Some(last.term),
                 sse: cv.sse,
                 cv,
                 assembled_spans: a.spans,
@@ -434,6 +579,7 @@ pub fn select(lib: &Library) -> Selection {
         model = refine(&mut scorer, trial.model);
         current = scorer.cv(&model).0.sse;
     }
+    tracing::debug!("forward selection done");
     let model = drop_offsets_of_generic_terms(&mut scorer, model, &mut rejected);
     finish(
         lib,
@@ -645,6 +791,7 @@ fn finish(
         });
         offset += count;
     }
+    tracing::debug!("final fit and jackknife done");
     // ambiguity: an alternative that explains (almost) as much in place of the term
     let terms = lib.terms();
     for f in fitted.iter_mut() {
@@ -665,6 +812,7 @@ fn finish(
             }
         }
     }
+    tracing::debug!("ambiguity checks done");
     // collinearity among the selected columns
     let mut collinear = Vec::new();
     let labels: Vec<String> = named_model

@@ -40,9 +40,9 @@ fn sensor_noise_levels_are_recovered() {
         .noise
         .accel_m_s2
         .expect("the log has accelerometer columns");
-    for a in 0..3 {
-        assert_close("accelerometer noise", accel[a], 0.05, 0.2);
-        assert_close("gyro noise", r.noise.gyro_rad_s[a], 0.005, 0.2);
+    for (a, g) in accel.iter().zip(r.noise.gyro_rad_s) {
+        assert_close("accelerometer noise", *a, 0.05, 0.2);
+        assert_close("gyro noise", g, 0.005, 0.2);
     }
 }
 

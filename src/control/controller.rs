@@ -150,29 +150,27 @@ impl Controller {
             .model_terms
             .as_ref()
             .map_or(est.alpha, |m| m.model_tilts(&est.alpha));
-        let (mut lambda, mut dlambda, mut omega_rest) = self.rotor_model(est, &alpha);
+        let (lambda, dlambda, mut omega_rest) = self.rotor_model(est, &alpha);
         let omega_sq = est.omega_sq.map(|w| w.max(0.0));
-        let mut extra = crate::model::terms::Wrench::default();
-        if let Some(m) = &self.model_terms {
-            // [model] terms: extra thrust ratios on lambda (eq. 5.1) and the resting speed (5.7),
-            // drag and inflow as an additive wrench.
-            let (ratios, wrench) = m.evaluate(
-                &self.geom, &self.map, &self.law, est, &alpha, &omega_sq, &lambda,
-            );
-            for i in 0..N {
-                lambda[i] *= ratios[i];
-                dlambda[i] *= ratios[i];
-                omega_rest[i] /= ratios[i];
-            }
-            extra = wrench;
-        }
         // (4.8) A(alpha, Omega), with the body wrench of the same columns
-        let rotors = RotorInputs {
+        let mut rotors = RotorInputs {
             alpha,
             omega_sq,
             lambda,
             dlambda_dalpha: dlambda,
         };
+        let mut extra = crate::model::terms::Wrench::default();
+        if let Some(m) = &self.model_terms {
+            // [model] terms: extra thrust ratios on lambda (eq. 5.1) and the resting speed (5.7),
+            // drag and inflow as an additive wrench.
+            let (ratios, wrench) = m.evaluate(&self.geom, &self.map, &self.law, est, &rotors);
+            for i in 0..N {
+                rotors.lambda[i] *= ratios[i];
+                rotors.dlambda_dalpha[i] *= ratios[i];
+                omega_rest[i] /= ratios[i];
+            }
+            extra = wrench;
+        }
         let (a, f_rotors, tau_rotors) =
             jerk_model(&self.geom, &est.r_wb, &self.inertia_inv, &rotors);
         // the [model] wrench joins the rotors' (4.3) and the drift b of (4.8)
@@ -225,7 +223,7 @@ impl Controller {
 
         self.last = ControllerDiagnostics {
             omega_rest,
-            lambda_model: lambda,
+            lambda_model: rotors.lambda,
             cost: total_cost(&costs, &omega_sq),
             position_error: reference.p - est.p_w,
             attitude_error: attitude_error(&est.r_wb, &reference.r),

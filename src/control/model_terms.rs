@@ -6,6 +6,7 @@
 //! allocation has no actuator dynamics.
 
 use crate::config::EffectsConfig;
+use crate::model::allocation::RotorInputs;
 use crate::model::proximity::ProximityLaw;
 use crate::model::terms::{AeroTerms, TermContext, Wrench};
 use crate::model::{Geometry, N, Rotors, Vec3};
@@ -57,8 +58,8 @@ impl ModelTerms {
         est.a_w - est.r_wb * self.accel_bias_b
     }
 
-    /// Extra thrust ratio of every rotor and the additive wrench, for the estimate, the model
-    /// tilts `alpha`, the squared speeds and the thesis lambda of the controller's model. Hub
+    /// Extra thrust ratio of every rotor and the additive wrench, for the estimate and the
+    /// rotors of the controller's model (model tilts, squared speeds, thesis lambda). Hub
     /// heights come from the controller's own map.
     pub fn evaluate(
         &self,
@@ -66,10 +67,9 @@ impl ModelTerms {
         map: &World,
         law: &ProximityLaw,
         est: &StateEstimate,
-        alpha: &Rotors,
-        omega_sq: &Rotors,
-        lambda: &Rotors,
+        rotors: &RotorInputs,
     ) -> (Rotors, Wrench) {
+        let (alpha, omega_sq, lambda) = (&rotors.alpha, &rotors.omega_sq, &rotors.lambda);
         let mut height = [f64::INFINITY; N];
         let mut hub_z = [0.0; N];
         for i in 0..N {

@@ -812,8 +812,8 @@ impl<'a> Library<'a> {
                     let alpha = s.rotors(&s.alpha, k);
                     let factor = (1.0 - sigma * s.energy_j[k]).max(0.0).powi(2) - 1.0;
                     let mut w = Wrench::default();
-                    for i in 0..ctx.omega_sq.len() {
-                        w += self.rotor_wrench(ctx, i, ctx.omega_sq[i].max(0.0), alpha[i]);
+                    for (i, (omega_sq, a)) in ctx.omega_sq.iter().zip(alpha).enumerate() {
+                        w += self.rotor_wrench(ctx, i, omega_sq.max(0.0), *a);
                     }
                     w * factor
                 }))

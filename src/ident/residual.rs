@@ -18,6 +18,9 @@ use crate::model::{Geometry, Vec3};
 /// Axis names of the residual, in order.
 pub const AXES: [&str; 6] = ["fx", "fy", "fz", "tx", "ty", "tz"];
 
+/// (log, first time, last time) of a cross-validation block.
+pub type BlockSpan = (usize, f64, f64);
+
 /// A fit point: sample `k` of log `log`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FitPoint {
@@ -47,7 +50,7 @@ pub struct FitData<'a> {
     /// Contiguous blocks of point indices (cross-validation folds).
     pub blocks: Vec<Range<usize>>,
     /// (log, first time, last time) of each block.
-    pub block_spans: Vec<(usize, f64, f64)>,
+    pub block_spans: Vec<BlockSpan>,
     /// Residual wrench at each point, physical units.
     pub y: Vec<[f64; 6]>,
     /// 1 / noise scale per axis (the fit works in units of noise).
@@ -336,7 +339,7 @@ fn make_blocks(
     signals: &[Signals],
     points: &[FitPoint],
     total: usize,
-) -> (Vec<Range<usize>>, Vec<(usize, f64, f64)>) {
+) -> (Vec<Range<usize>>, Vec<BlockSpan>) {
     let mut per_log: Vec<Range<usize>> = Vec::new();
     let mut start = 0;
     for p in 1..=points.len() {

@@ -328,23 +328,29 @@ impl<'a> Scorer<'a> {
         self.refine_theta(base, term, skip, &theta, around.is_some())
     }
 
-    /// The search coordinate of a term's first nonlinear parameter: (to, from, lo, hi, spacing).
-    fn coordinate(&self, term: Term) -> Option<(fn(f64) -> f64, fn(f64) -> f64, f64, f64, f64)> {
+    /// The search coordinate of a term's first nonlinear parameter.
+    fn coordinate(&self, term: Term) -> Option<SearchAxis> {
         let h = term.hyper(self.data).first().copied()?;
-        let (to, from): (fn(f64) -> f64, fn(f64) -> f64) = if h.log {
-            (f64::ln, f64::exp)
-        } else {
-            (|x| x, |x| x)
-        };
+        let to: fn(f64) -> f64 = if h.log { f64::ln } else { |x| x };
+        let from: fn(f64) -> f64 = if h.log { f64::exp } else { |x| x };
         let (lo, hi) = (to(h.lo), to(h.hi));
-        Some((to, from, lo, hi, (hi - lo) / (h.grid.max(3) - 1) as f64))
+        Some(SearchAxis {
+            to,
+            from,
+            lo,
+            hi,
+            span: (hi - lo) / (h.grid.max(3) - 1) as f64,
+        })
     }
 
     /// Grid search of a term's nonlinear parameter on all data with centre-only columns
     /// (cheap), then a few golden-section steps between the grid neighbours;
     /// [`Scorer::refine_theta`] refines the best candidates with smoothed columns.
     fn search(&mut self, base: &Model, term: Term) -> Vec<f64> {
-        let Some((_, from, lo, hi, span)) = self.coordinate(term) else {
+        let Some(SearchAxis {
+            from, lo, hi, span, ..
+        }) = self.coordinate(term)
+        else {
             return Vec::new();
         };
         self.lib.set_smoothed(false);
@@ -378,10 +384,16 @@ impl<'a> Scorer<'a> {
         theta: &[f64],
         wide: bool,
     ) -> Vec<f64> {
-        let (Some((to, from, lo, hi, span)), Some(c)) = (self.coordinate(term), theta.first())
-        else {
+        let (Some(axis), Some(c)) = (self.coordinate(term), theta.first()) else {
             return theta.to_vec();
         };
+        let SearchAxis {
+            to,
+            from,
+            lo,
+            hi,
+            span,
+        } = axis;
         let objective = |x: f64, me: &mut Scorer| {
             me.fitted(
                 &base.with(Selected {
@@ -413,6 +425,16 @@ impl<'a> Scorer<'a> {
         );
         Vec3::new(best[0], best[1], 0.0)
     }
+}
+
+/// The coordinate a nonlinear parameter is searched in (log or linear), with its range and
+/// grid spacing in that coordinate.
+struct SearchAxis {
+    to: fn(f64) -> f64,
+    from: fn(f64) -> f64,
+    lo: f64,
+    hi: f64,
+    span: f64,
 }
 
 /// A base model's assembled columns and normal equations over all data.
@@ -557,7 +579,9 @@ pub fn select(lib: &Library) -> Selection {
             if gain < threshold {
                 break;
             }
-            match check(lib, &trial) {
+            let verdict = check(lib, &trial)
+                .and_then(|()| nonlinear_significance(&mut scorer, &model, &trial));
+            match verdict {
                 Ok(()) => {
                     accepted = Some(trial);
                     break;
@@ -688,6 +712,49 @@ fn check(lib: &Library, trial: &Trial) -> Result<(), String> {
     }
     let params = lib.parameters(&term, &coef, theta);
     lib.plausible(&term, &params)
+}
+
+/// The size of a law set by its nonlinear parameter, zero when the effect vanishes (for the
+/// significance test), or `None` when no parameter value means "no effect".
+fn effect_size(term: &Term, theta: &[f64]) -> Option<f64> {
+    let x = *theta.first()?;
+    match term {
+        Term::MotorLag
+        | Term::TiltLag(_)
+        | Term::TiltBacklash(_)
+        | Term::TiltBias(_)
+        | Term::VoltageSag
+        | Term::GroundCheesemanBennett => Some(x),
+        // no limit is an infinite rate
+        Term::TiltRateLimit(_) => Some(1.0 / x),
+        _ => None,
+    }
+}
+
+/// Jackknife t-test of a fixed-gain law's size: its nonlinear parameter re-fitted without each
+/// block in turn.
+fn nonlinear_significance(scorer: &mut Scorer, base: &Model, trial: &Trial) -> Result<(), String> {
+    let Some(last) = trial.model.terms.last() else {
+        return Ok(());
+    };
+    let Some(size) = effect_size(&last.term, &last.theta) else {
+        return Ok(());
+    };
+    if trial.assembled_spans.last().is_some_and(|s| s.1 > 0) {
+        return Ok(()); // its linear coefficient was tested already
+    }
+    let folds: Vec<Vec<f64>> = (0..scorer.data.blocks.len())
+        .map(|b| {
+            let theta = scorer.refine_theta(base, last.term, Some(b), &last.theta, true);
+            vec![effect_size(&last.term, &theta).unwrap_or(f64::NAN)]
+        })
+        .collect();
+    let se = jackknife(&folds)[0];
+    let t = size.abs() / se.max(1e-300);
+    if t < MIN_T {
+        return Err(format!("not significant: |t| = {t:.1} < {MIN_T}"));
+    }
+    Ok(())
 }
 
 /// Re-optimises the nonlinear parameters of every term and the wind, one at a time.

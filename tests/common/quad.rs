@@ -81,6 +81,8 @@ struct Instant {
     acc: Vec3,
     r: Mat3,
     omega_sq: [f64; 4],
+    omega: Vec3,
+    omega_dot: Vec3,
 }
 
 /// Synthesises `duration` s of log at `rate_hz` for `vehicle` with the extra effects of `truth`.
@@ -132,33 +134,58 @@ pub fn quad_log(
         w.force_b.z += truth.translational_lift * (vb.x * vb.x + vb.y * vb.y);
         w
     };
-    // fine grid: attitude from the force the rotors must give (fixed point on the extra force)
+    // fine grid: attitude from the force the rotors must give (fixed point on the extra force,
+    // which depends on the rotor speeds and rates), then rates and rotor speeds; two passes so
+    // that attitude, rates and speeds agree
     let dt = 1e-3;
-    let steps = (duration / dt).round() as usize + 3;
-    let mut grid: Vec<Instant> = Vec::with_capacity(steps);
-    let mut r = Mat3::identity();
-    let mut omega_sq = [hover; 4];
-    for k in 0..steps {
-        let t = k as f64 * dt;
-        let (p, v, acc, yaw) = trajectory(t);
-        for _ in 0..4 {
-            let f_extra = extra(&r, &v, &Vec3::zeros(), &omega_sq).force_b;
-            let f_rotors_w =
-                (acc + Vec3::new(0.0, 0.0, g)) * m - r * Vec3::new(f_extra.x, f_extra.y, 0.0);
-            r = attitude(f_rotors_w.normalize(), yaw);
-        }
-        grid.push(Instant {
-            p,
-            v,
-            acc,
-            r,
-            omega_sq,
-        });
-    }
-    // rates, accelerations and rotor speeds
+    let steps = (duration / dt).round() as usize + 5;
+    let mut grid: Vec<Instant> = (0..steps)
+        .map(|k| {
+            let (p, v, acc, _) = trajectory(k as f64 * dt);
+            Instant {
+                p,
+                v,
+                acc,
+                r: Mat3::identity(),
+                omega_sq: [hover; 4],
+                omega: Vec3::zeros(),
+                omega_dot: Vec3::zeros(),
+            }
+        })
+        .collect();
     let rate = |grid: &[Instant], k: usize| {
         vee(&(grid[k].r.transpose() * (grid[k + 1].r - grid[k - 1].r) / (2.0 * dt)))
     };
+    for _pass in 0..2 {
+        let mut r = Mat3::identity();
+        for (k, now) in grid.iter_mut().enumerate() {
+            let yaw = trajectory(k as f64 * dt).3;
+            for _ in 0..4 {
+                let f_extra = extra(&r, &now.v, &now.omega, &now.omega_sq).force_b;
+                let f_rotors_w = (now.acc + Vec3::new(0.0, 0.0, g)) * m
+                    - r * Vec3::new(f_extra.x, f_extra.y, 0.0);
+                r = attitude(f_rotors_w.normalize(), yaw);
+            }
+            now.r = r;
+        }
+        for k in 2..grid.len() - 2 {
+            let omega = rate(&grid, k);
+            let omega_dot = (rate(&grid, k + 1) - rate(&grid, k - 1)) / (2.0 * dt);
+            let now = grid[k];
+            let mut w_sq = now.omega_sq;
+            for _ in 0..3 {
+                let e = extra(&now.r, &now.v, &omega, &w_sq);
+                let f_b = now.r.transpose() * ((now.acc + Vec3::new(0.0, 0.0, g)) * m);
+                let thrust = f_b.z - e.force_b.z;
+                let tau = j * omega_dot + omega.cross(&(j * omega)) - e.torque_b;
+                let sol = alloc_inv * Vector4::new(thrust, tau.x, tau.y, tau.z);
+                w_sq = [sol[0], sol[1], sol[2], sol[3]];
+            }
+            grid[k].omega_sq = w_sq;
+            grid[k].omega = omega;
+            grid[k].omega_dot = omega_dot;
+        }
+    }
     let every = (1.0 / (rate_hz * dt)).round() as usize;
     let mut rng = ChaCha8Rng::seed_from_u64(truth.seed);
     let mut noise = |s: f64| -> f64 {
@@ -177,63 +204,43 @@ pub fn quad_log(
     }
     csv.push('\n');
     let thrust_map = vehicle.thrust_map.expect("quad-x.toml has a thrust map");
-    let mut k = 2;
-    while k + 2 < grid.len() {
-        let omega = rate(&grid, k);
-        let omega_dot = (rate(&grid, k + 1) - rate(&grid, k - 1)) / (2.0 * dt);
+    for k in (2..grid.len() - 2).step_by(every) {
         let now = grid[k];
-        let mut w_sq = now.omega_sq;
-        for _ in 0..3 {
-            let e = extra(&now.r, &now.v, &omega, &w_sq);
-            let f_b = now.r.transpose() * ((now.acc + Vec3::new(0.0, 0.0, g)) * m);
-            let thrust = f_b.z - e.force_b.z;
-            let tau = j * omega_dot + omega.cross(&(j * omega)) - e.torque_b;
-            let sol = alloc_inv * Vector4::new(thrust, tau.x, tau.y, tau.z);
-            w_sq = [sol[0], sol[1], sol[2], sol[3]];
+        let omega = now.omega;
+        let t = (k - 2) as f64 * dt;
+        let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(now.r));
+        let q = q.quaternion();
+        let spec =
+            now.r.transpose() * (now.acc + Vec3::new(0.0, 0.0, g)) + Vec3::from(truth.accel_bias);
+        let mut row = vec![
+            t,
+            now.p.x,
+            now.p.y,
+            now.p.z,
+            now.v.x,
+            now.v.y,
+            now.v.z,
+            q.w,
+            q.i,
+            q.j,
+            q.k,
+            omega.x + noise(truth.gyro_noise),
+            omega.y + noise(truth.gyro_noise),
+            omega.z + noise(truth.gyro_noise),
+            spec.x + noise(truth.accel_noise),
+            spec.y + noise(truth.accel_noise),
+            spec.z + noise(truth.accel_noise),
+        ];
+        for w in now.omega_sq {
+            row.push(match actuators {
+                Actuators::RotorSpeed => w.max(0.0).sqrt(),
+                // T = c2 u^2 = c_f Omega
+                Actuators::Command => (geom.c_f * w.max(0.0) / thrust_map.coefficients_n[2]).sqrt(),
+            });
         }
-        if (k - 2) % every == 0 {
-            let t = (k - 2) as f64 * dt;
-            let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(now.r));
-            let q = q.quaternion();
-            let spec = now.r.transpose() * (now.acc + Vec3::new(0.0, 0.0, g))
-                + Vec3::from(truth.accel_bias);
-            let mut row = vec![
-                t,
-                now.p.x,
-                now.p.y,
-                now.p.z,
-                now.v.x,
-                now.v.y,
-                now.v.z,
-                q.w,
-                q.i,
-                q.j,
-                q.k,
-                omega.x + noise(truth.gyro_noise),
-                omega.y + noise(truth.gyro_noise),
-                omega.z + noise(truth.gyro_noise),
-                spec.x + noise(truth.accel_noise),
-                spec.y + noise(truth.accel_noise),
-                spec.z + noise(truth.accel_noise),
-            ];
-            for w in w_sq {
-                row.push(match actuators {
-                    Actuators::RotorSpeed => w.max(0.0).sqrt(),
-                    // T = c2 u^2 = c_f Omega
-                    Actuators::Command => {
-                        (geom.c_f * w.max(0.0) / thrust_map.coefficients_n[2]).sqrt()
-                    }
-                });
-            }
-            let line: Vec<String> = row.iter().map(|x| format!("{x}")).collect();
-            csv.push_str(&line.join(","));
-            csv.push('\n');
-        }
-        grid[k].omega_sq = w_sq;
-        if k + 1 < grid.len() {
-            grid[k + 1].omega_sq = w_sq;
-        }
-        k += 1;
+        let line: Vec<String> = row.iter().map(|x| format!("{x}")).collect();
+        csv.push_str(&line.join(","));
+        csv.push('\n');
     }
     FlightLog::parse("quad.csv", csv.as_bytes()).expect("synthetic log reads")
 }

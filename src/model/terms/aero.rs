@@ -108,29 +108,6 @@ mod tests {
     use crate::config::{CeilingConfig, EffectsConfig, default_config};
     use crate::model::Mat3;
 
-    fn hover_context<'a>(
-        geom: &'a Geometry,
-        r: &'a Mat3,
-        omega_sq: &'a [f64],
-        axes: &'a [Vec3],
-        ones: &'a [f64],
-        heights: &'a [f64],
-        hub_z: &'a [f64],
-        v_air_b: Vec3,
-    ) -> TermContext<'a> {
-        TermContext {
-            geom,
-            r_wb: r,
-            v_air_b,
-            omega_b: Vec3::zeros(),
-            omega_sq,
-            axes_b: axes,
-            lambda: ones,
-            height_below_m: heights,
-            hub_z_w: hub_z,
-        }
-    }
-
     #[test]
     fn ratios_multiply_and_drag_adds_for_the_thesis_hexarotor() {
         let v = default_config().unwrap().vehicle;
@@ -151,16 +128,17 @@ mod tests {
         let ones = [1.0; 6];
         let heights = [0.1524; 6];
         let hub_z = [2.0; 6];
-        let ctx = hover_context(
-            &geom,
-            &r,
-            &omega_sq,
-            &axes,
-            &ones,
-            &heights,
-            &hub_z,
-            Vec3::new(2.0, 0.0, 0.0),
-        );
+        let ctx = TermContext {
+            geom: &geom,
+            r_wb: &r,
+            v_air_b: Vec3::new(2.0, 0.0, 0.0),
+            omega_b: Vec3::zeros(),
+            omega_sq: &omega_sq,
+            axes_b: &axes,
+            lambda: &ones,
+            height_below_m: &heights,
+            hub_z_w: &hub_z,
+        };
         // rotor 2: 0.8 * 16/15 (ground at h = r) * 16/15 (ceiling at r)
         let want = 0.8 * (16.0f64 / 15.0).powi(2);
         assert!((terms.thrust_ratio(1, &ctx) - want).abs() < 1e-14);

@@ -754,28 +754,17 @@ impl<'a> Library<'a> {
                     strength: 1.0,
                 })
             })),
-            Term::MotorLag => {
+            Term::MotorLag | Term::TiltLag(_) => {
                 let tau = th(0);
+                let tilt = matches!(term, Term::TiltLag(_));
                 fixed(self.actuator_column(
-                    None,
+                    term.rotor(),
                     |s, x| {
                         filter_channel(s, x, |y, u0, u1, dt| {
                             first_order_lag_linear(y, u0, u1, tau, dt)
                         })
                     },
-                    false,
-                ))
-            }
-            Term::TiltLag(i) => {
-                let tau = th(0);
-                fixed(self.actuator_column(
-                    Some(i),
-                    |s, x| {
-                        filter_channel(s, x, |y, u0, u1, dt| {
-                            first_order_lag_linear(y, u0, u1, tau, dt)
-                        })
-                    },
-                    true,
+                    tilt,
                 ))
             }
             Term::TiltRateLimit(i) => {

@@ -153,36 +153,6 @@ pub fn block_stats(cols: &[&Col], y: &[[f64; 6]], blocks: &[Range<usize>]) -> Ve
         .collect()
 }
 
-/// Extends per-block statistics of columns X by one more column `c` (cheap: only the new
-/// row of X^T X is computed).
-pub fn extend_stats(
-    stats: &[BlockStats],
-    cols: &[&Col],
-    c: &Col,
-    y: &[[f64; 6]],
-    blocks: &[Range<usize>],
-) -> Vec<BlockStats> {
-    stats
-        .iter()
-        .zip(blocks)
-        .map(|(s, r)| {
-            let p = s.xty.len();
-            let mut e = BlockStats::zeros(p + 1);
-            e.xtx.view_mut((0, 0), (p, p)).copy_from(&s.xtx);
-            e.xty.rows_mut(0, p).copy_from(&s.xty);
-            e.yty = s.yty;
-            for (i, ci) in cols.iter().enumerate() {
-                let d = c.dot(ci, r.clone());
-                e.xtx[(p, i)] = d;
-                e.xtx[(i, p)] = d;
-            }
-            e.xtx[(p, p)] = c.dot(c, r.clone());
-            e.xty[p] = c.dot_y(y, r.clone());
-            e
-        })
-        .collect()
-}
-
 /// Least squares from normal equations, with columns scaled to unit norm and a tiny ridge so
 /// that collinear or empty columns give finite (if meaningless) coefficients.
 pub fn solve(xtx: &DMatrix<f64>, xty: &DVector<f64>) -> DVector<f64> {
@@ -279,18 +249,6 @@ pub fn cross_validate(stats: &[BlockStats]) -> CrossValidation {
         theta,
         fold_theta,
     }
-}
-
-/// Sum of squares after the full-data fit (not held out), for profiling nonlinear parameters.
-pub fn fitted_sse(stats: &[BlockStats]) -> f64 {
-    let p = stats.first().map_or(0, |s| s.xty.len());
-    let mut total = BlockStats::zeros(p);
-    for s in stats {
-        total.xtx += &s.xtx;
-        total.xty += &s.xty;
-        total.yty += s.yty;
-    }
-    total.sse(&solve(&total.xtx, &total.xty))
 }
 
 /// Minimises f over [lo, hi] by golden-section search with `iterations` steps, then one
@@ -425,12 +383,6 @@ mod tests {
         assert!((cv.theta[0] - 2.0).abs() < 1e-8 && (cv.theta[1] + 0.5).abs() < 1e-8);
         assert!(cv.sse < 1e-12);
         assert!(cv.std_errors().iter().all(|s| *s < 1e-6));
-        // extend_stats gives the same statistics as building them at once
-        let a = extend_stats(&block_stats(&[&c1], &y, &blocks), &[&c1], &c2, &y, &blocks);
-        let b = block_stats(&[&c1, &c2], &y, &blocks);
-        for (s, t) in a.iter().zip(&b) {
-            assert!((&s.xtx - &t.xtx).abs().max() < 1e-9 && (s.yty - t.yty).abs() < 1e-9);
-        }
     }
 
     #[test]

@@ -99,3 +99,102 @@ pub fn apply_model_source(config: &mut Config, file: &str, text: &str) -> Result
     config.model = model;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::effects::effects_to_toml;
+    use crate::config::{GroundEffectLaw, default_config, from_sources, vehicle_to_toml};
+
+    #[test]
+    fn defaults_have_no_truth_only_effect_and_no_model_terms() {
+        let c = default_config().unwrap();
+        assert_eq!(c.plant.unmodelled.effects, EffectsConfig::none());
+        assert_eq!(c.plant.unmodelled.mass_factor, 1.0);
+        assert_eq!(c.model.effects, EffectsConfig::none());
+        assert!(c.model.vehicle.is_none());
+        assert_eq!(c.controller_vehicle(), &c.vehicle);
+    }
+
+    #[test]
+    fn plant_overlays_are_read_and_checked_with_file_and_key() {
+        let c = from_sources(&[(
+            "p.toml",
+            "[plant.unmodelled]\nbody_drag_coefficient = 0.1\n[plant.unmodelled.ground_effect]\nlaw = \"sanchez-cuevas\"\n",
+        )])
+        .unwrap();
+        assert_eq!(c.plant.unmodelled.effects.aero.body_drag_coefficient, 0.1);
+        assert_eq!(
+            c.plant.unmodelled.effects.aero.ground_effect,
+            GroundEffectLaw::SanchezCuevas { body_lift: 2.0 }
+        );
+        let err = from_sources(&[(
+            "q.toml",
+            "[plant.unmodelled]\nrotor_thrust_factors = [1, 1]\nbody_drag = 1\n[plant.unmodelled.ground_effect]\nlaw = \"magic\"\n",
+        )])
+        .unwrap_err()
+        .to_string();
+        assert!(
+            err.contains(
+                "q.toml: plant.unmodelled.rotor_thrust_factors: needs one factor per rotor"
+            ),
+            "{err}"
+        );
+        assert!(
+            err.contains("q.toml: plant.unmodelled.body_drag: unknown key"),
+            "{err}"
+        );
+        assert!(
+            err.contains("q.toml: plant.unmodelled.ground_effect.law: unknown law \"magic\""),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn vehicle_and_effects_round_trip_through_toml() {
+        let mut c = default_config().unwrap();
+        c.vehicle.mass_kg = 2.3;
+        c.vehicle.com_offset_m = [0.01, -0.02, 0.0];
+        let mut e = EffectsConfig::none();
+        e.aero.rotor_thrust_factors = vec![1.0, 0.9, 1.0, 1.0, 1.0, 1.0];
+        e.aero.ground_effect = GroundEffectLaw::CheesemanBennett { strength: 1.2 };
+        e.tilt_servo.rotor = Some(2);
+        e.tilt_servo.bias_rad = 0.03;
+        let mut doc = toml::Table::new();
+        doc.insert(
+            "vehicle".into(),
+            toml::Value::Table(vehicle_to_toml(&c.vehicle)),
+        );
+        doc.insert("model".into(), toml::Value::Table(effects_to_toml(&e)));
+        let text = toml::to_string(&doc).unwrap();
+        let mut target = default_config().unwrap();
+        apply_model_source(&mut target, "m.toml", &text).unwrap();
+        assert_eq!(target.model.vehicle.as_ref(), Some(&c.vehicle));
+        assert_eq!(target.model.effects, e);
+        // the plant keeps its own vehicle
+        assert_eq!(target.vehicle.mass_kg, 2.0);
+    }
+
+    #[test]
+    fn a_model_file_with_other_sections_or_another_rotor_count_is_refused() {
+        let mut c = default_config().unwrap();
+        let err = apply_model_source(&mut c, "m.toml", "[sim]\nseed = 3\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("m.toml: sim: a model file holds only [vehicle] and [model]"),
+            "{err}"
+        );
+        let err = apply_model_source(
+            &mut c,
+            "n.toml",
+            "[vehicle]\nrotor_count = 4\nspin_directions = [1, -1, 1, -1]\n",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            err.contains("n.toml: vehicle.rotor_count: the model has 4 rotors"),
+            "{err}"
+        );
+    }
+}

@@ -553,6 +553,52 @@ mod tests {
     }
 
     #[test]
+    fn a_truth_only_ground_law_adds_thrust_but_the_logged_lambda_stays_the_thesis_one() {
+        // Cheeseman-Bennett at h = r: 16/15 on top of the thesis lambda = 1.1
+        let c = crate::config::from_sources(&[(
+            "t.toml",
+            "[plant.unmodelled.ground_effect]\nlaw = \"cheeseman-bennett\"\n",
+        )])
+        .unwrap();
+        let mut wc = c.world.clone();
+        wc.surfaces.clear();
+        let r = c.vehicle.rotor_radius_m();
+        let p = Plant::new(
+            &c.vehicle,
+            World::from_config(&wc),
+            true,
+            hover_state(r, 3270.0),
+        )
+        .with_unmodelled(&c.plant.unmodelled, 1);
+        for l in p.env.lambda {
+            assert!((l - 1.1).abs() < 1e-12);
+        }
+        // m a_z = T - m g with T = 1.1 * 16/15 * m g
+        let want = (1.1 * 16.0 / 15.0 - 1.0) * 9.81;
+        assert!(
+            (p.last_derivative.v_dot.z - want).abs() < 1e-9,
+            "{}",
+            p.last_derivative.v_dot.z
+        );
+    }
+
+    #[test]
+    fn the_imu_reads_bias_and_the_estimate_uses_it() {
+        let c = crate::config::from_sources(&[(
+            "t.toml",
+            "[plant.unmodelled.imu]\naccel_bias_m_s2 = [0.0, 0.0, 0.5]\n",
+        )])
+        .unwrap();
+        let w = World::from_config(&c.world);
+        let mut p = Plant::new(&c.vehicle, w, false, hover_state(5.0, 3270.0))
+            .with_unmodelled(&c.plant.unmodelled, 1);
+        p.step(&ActuatorCommand::default(), 1e-3);
+        assert!((p.last_imu.specific_force_b.z - (9.81 + 0.5)).abs() < 1e-9);
+        assert!((p.estimate().a_w.z - 0.5).abs() < 1e-9);
+        assert!(p.state.v_w.norm() < 1e-12, "the truth does not move");
+    }
+
+    #[test]
     fn shifted_sin_cos_matches_the_library_to_the_last_bits() {
         for (a, d) in [(0.3, 0.006), (-1.0, -0.004), (0.0, 0.0099), (1.0, 0.05)] {
             let (s, c) = shifted_sin_cos(f64::sin_cos(a), d);

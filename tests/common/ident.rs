@@ -249,6 +249,13 @@ pub fn show(r: &Report) {
         );
     }
     eprintln!("  before {:?}\n  after  {:?}", r.rmse_before, r.rmse_after);
+    let (axis, red) = main_axis_reduction(r);
+    eprintln!(
+        "  main axis {}: held-out RMSE {:.5} -> {:.5} ({red:.1} % lower)",
+        ["fx", "fy", "fz", "tx", "ty", "tz"][axis],
+        r.rmse_before.to_array()[axis],
+        r.rmse_after.to_array()[axis]
+    );
     eprintln!("  unexplained {:?}", r.unexplained.correlates_with);
     eprintln!("  rejected {:?}", r.rejected);
 }

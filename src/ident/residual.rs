@@ -266,7 +266,9 @@ impl<'a> FitData<'a> {
 
     /// Total duration covered by the fit points, s.
     pub fn duration_s(&self) -> f64 {
-        self.block_spans.iter().map(|(_, a, b)| b - a).sum()
+        self.block_spans
+            .iter()
+            .fold(0.0, |acc, (_, a, b)| acc + (b - a))
     }
 }
 

@@ -15,10 +15,14 @@
 //! ## Data flow
 //! `config` -> `model` (pure equations) -> `physics` (truth) and `control` (the thesis controller,
 //! which sees only `msg::StateEstimate`) -> `sim` (lockstep loop, telemetry) -> `log`, `plot`.
+//! `autopilot` (modes, missions, offboard; sans-IO) drives a `SimVehicle`; `link` speaks MAVLink
+//! over UDP and is the only module that knows NED/FRD (`link::convert`).
 
+pub mod autopilot;
 pub mod bench;
 pub mod config;
 pub mod control;
+pub mod link;
 pub mod log;
 pub mod model;
 pub mod msg;

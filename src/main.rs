@@ -19,15 +19,33 @@ struct Cli {
     command: Option<Command>,
 }
 
+#[derive(clap::Args, Default)]
+struct RunArgs {
+    /// Vehicle instance i: local ports + i, API remote port 14540 + i, system id 1 + i (PX4 multi-vehicle SITL).
+    #[arg(long, default_value_t = 0)]
+    instance: u16,
+    /// Times real time; messages are stamped from sim time.
+    #[arg(long, default_value_t = 1.0)]
+    speed: f64,
+    /// Mission to load at start: QGC .plan (JSON) or QGC WPL 110 text (e.g. mission/flight1.plan).
+    #[arg(long)]
+    mission: Option<PathBuf>,
+    /// Stop after this many simulated seconds (default: run until Ctrl-C).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Do not write the flight log and the tlog.
+    #[arg(long)]
+    no_log: bool,
+    /// Directory for this run's flight.csv and traffic.tlog (default: <link.out_dir>/<timestamp>-<instance>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
 #[derive(Subcommand)]
 enum Command {
-    /// Run the simulator (default). Until the MAVLink link lands, this flies thesis flight 1
-    /// headless in the three setups and prints the summary.
-    Run {
-        /// Where to write logs and figures.
-        #[arg(long, default_value = "out/run")]
-        out: PathBuf,
-    },
+    /// Run the MAVLink SITL vehicle in real time (default): QGroundControl/MAVProxy on UDP 14550,
+    /// MAVSDK on UDP 14540 (see docs/mavlink.md).
+    Run(RunArgs),
     /// Fly the thesis flights of section 5.2 in the three control setups of chapter 5.
     Scenario {
         /// flight1, flight2, flight3, all, or a path to a mission file.
@@ -102,16 +120,58 @@ fn parse_setups(names: &[String]) -> Result<Vec<Setup>, String> {
         .collect()
 }
 
+fn run_sitl(mut config: Config, args: RunArgs) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+    config.link = config.link.for_instance(args.instance);
+    let out_dir = (!args.no_log).then(|| {
+        args.out.clone().unwrap_or_else(|| {
+            let stamp = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+            PathBuf::from(&config.link.out_dir).join(format!("{stamp}-{}", args.instance))
+        })
+    });
+    let sitl = tiltsim::link::Sitl::start(tiltsim::link::SitlOptions {
+        config,
+        speed: args.speed,
+        mission: args.mission,
+        out_dir: out_dir.clone(),
+        duration_s: args.duration,
+    })?;
+    let addrs: Vec<String> = sitl.local_addrs.iter().map(|a| a.to_string()).collect();
+    eprintln!("tiltsim SITL running at {}x real time; links bound on {}; Ctrl-C to stop", args.speed, addrs.join(", "));
+    wait_for_stop(&sitl)?;
+    if let Some(stats) = sitl.stop() {
+        eprintln!(
+            "sim {:.1} s in {:.1} s wall: {:.2}x real time, headroom {:.0}x; {} datagrams in, {} out; bad input {:?}",
+            stats.sim_time_s, stats.wall_time_s, stats.speed(), stats.headroom(), stats.datagrams_in, stats.datagrams_out, stats.bad_input
+        );
+    }
+    if let Some(dir) = out_dir {
+        eprintln!("flight log and tlog in {}", dir.display());
+    }
+    Ok(())
+}
+
+/// Returns on Ctrl-C, SIGTERM or when the run reached its duration.
+fn wait_for_stop(sitl: &tiltsim::link::Sitl) -> std::io::Result<()> {
+    let rt = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
+    rt.block_on(async {
+        let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())?;
+        let mut tick = tokio::time::interval(std::time::Duration::from_millis(100));
+        loop {
+            tokio::select! {
+                _ = tokio::signal::ctrl_c() => break,
+                _ = term.recv() => break,
+                _ = tick.tick() => if sitl.is_finished() { break },
+            }
+        }
+        Ok(())
+    })
+}
+
 fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
     let config = load_config(&cli.config)?;
     let mut progress = |line: &str| eprintln!("{line}");
-    match cli.command.unwrap_or(Command::Run { out: PathBuf::from("out/run") }) {
-        Command::Run { out } => {
-            let missions = select_missions("flight1")?;
-            let runs = run_and_write(&config, &missions, &Setup::ALL, &out, &mut progress)?;
-            println!("{}", tiltsim::sim::report::summary_markdown(&runs));
-            eprintln!("logs and figures in {}", out.display());
-        }
+    match cli.command.unwrap_or(Command::Run(RunArgs { speed: 1.0, ..Default::default() })) {
+        Command::Run(args) => run_sitl(config, args)?,
         Command::Scenario { name, out, setups } => {
             let missions = select_missions(&name)?;
             let setups = parse_setups(&setups)?;

@@ -5,6 +5,7 @@
 //! Unknown keys, wrong types and invalid values are all reported at once, each naming the file,
 //! the dotted key and the reason.
 
+pub mod link;
 pub(crate) mod reader;
 
 use std::fmt;
@@ -16,11 +17,12 @@ use toml::Table;
 pub use reader::Origins as KeyOrigins;
 
 /// The embedded default files, in load order.
-pub const DEFAULT_FILES: [(&str, &str); 4] = [
+pub const DEFAULT_FILES: [(&str, &str); 5] = [
     ("config/vehicle.toml", include_str!("../../config/vehicle.toml")),
     ("config/controller.toml", include_str!("../../config/controller.toml")),
     ("config/world.toml", include_str!("../../config/world.toml")),
     ("config/sim.toml", include_str!("../../config/sim.toml")),
+    ("config/link.toml", include_str!("../../config/link.toml")),
 ];
 
 /// One problem found in the configuration.
@@ -237,6 +239,7 @@ pub struct Config {
     pub controller: ControllerConfig,
     pub world: WorldConfig,
     pub sim: SimConfig,
+    pub link: link::LinkConfig,
 }
 
 /// Loads the embedded defaults overlaid with `files`, in order.
@@ -283,8 +286,9 @@ pub fn read_document(doc: &Table, origins: &Origins) -> Result<Config, ConfigErr
     let controller = read_controller(doc, origins, &mut issues);
     let world = read_world(doc, origins, &mut issues);
     let sim = read_sim(doc, origins, &mut issues);
+    let link = link::read_link(doc, origins, &mut issues);
     for key in doc.keys() {
-        if !["vehicle", "controller", "world", "sim"].contains(&key.as_str()) {
+        if !["vehicle", "controller", "world", "sim", "link"].contains(&key.as_str()) {
             issues.push(ConfigIssue {
                 file: origins.file_of(key).to_string(),
                 key: key.clone(),
@@ -298,6 +302,7 @@ pub fn read_document(doc: &Table, origins: &Origins) -> Result<Config, ConfigErr
             controller,
             world,
             sim,
+            link,
         })
     } else {
         Err(ConfigError::Invalid(issues))

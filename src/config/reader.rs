@@ -172,6 +172,17 @@ impl<'a> Section<'a> {
         }
     }
 
+    pub fn bool(&mut self, key: &str) -> bool {
+        match self.get(key) {
+            Some(Value::Boolean(b)) => *b,
+            Some(v) => {
+                self.problem(key, format!("expected true or false, found {}", describe(v)));
+                false
+            }
+            None => false,
+        }
+    }
+
     pub fn string(&mut self, key: &str) -> String {
         match self.get(key) {
             Some(Value::String(s)) => s.clone(),

@@ -56,6 +56,8 @@ pub struct SimVehicle {
     phase: Phase,
     ground_since: Option<SimTime>,
     reference: Reference,
+    /// A reference set from outside every tick (the MAVLink autopilot); replaces `trajectory`.
+    external_reference: Option<Reference>,
 }
 
 impl SimVehicle {
@@ -83,6 +85,7 @@ impl SimVehicle {
             phase,
             ground_since: None,
             reference: Reference::hold(pose.p, pose.r),
+            external_reference: None,
         })
     }
 
@@ -149,6 +152,13 @@ impl SimVehicle {
     /// Replaces the trajectory. Times are sim time in seconds.
     pub fn set_trajectory(&mut self, trajectory: Trajectory) {
         self.trajectory = trajectory;
+        self.external_reference = None;
+    }
+
+    /// Tracks `reference` from the next control tick on, until the next call or
+    /// [`SimVehicle::set_trajectory`]. For guidance that generates its own C^3 reference.
+    pub fn set_reference(&mut self, reference: Reference) {
+        self.external_reference = Some(reference);
     }
 
     /// The rotor speeds (rad/s) and tilts (rad) the last command asks for one control period
@@ -202,7 +212,7 @@ impl SimVehicle {
     /// Chooses the actuator command for this control tick.
     fn control(&mut self) {
         let t = self.time.as_secs_f64();
-        self.reference = self.trajectory.sample(t);
+        self.reference = self.external_reference.unwrap_or_else(|| self.trajectory.sample(t));
         let rest = self.controller.geometry().omega_rest();
         match self.phase {
             Phase::Disarmed | Phase::Fault => self.cmd = self.open_loop_towards(0.0, 0.05),

@@ -1,0 +1,677 @@
+//! The MAVLink side of one simulated vehicle, sans-IO: datagrams in, encoded frames out, driven
+//! by sim time. It owns the protocol state machines (params, mission transfer, streams) and the
+//! autopilot, and works on the [`SimVehicle`] it is handed each tick.
+
+use mavlink::dialects::common::*;
+use mavlink::MavHeader;
+
+use super::battery::Battery;
+use super::codec::{self, Inbound, RawCommand};
+use super::commands::{self, CommandContext, Request};
+use super::convert::{self, GeoFrame};
+use super::identity::{self, RequestedMode};
+use super::mission_items::{self, ItemContext};
+use super::mission_proto::{MissionOut, MissionProto, Peer};
+use super::offboard;
+use super::params::{self, ParamReply, Params};
+use super::streams::{Stream, StreamTable};
+use super::telemetry::{self, MissionView, View};
+use crate::autopilot::{Autopilot, Event, FlightMode, MissionState, Refusal};
+use crate::config::link::BatteryConfig;
+use crate::config::{Config, ControllerConfig};
+use crate::control::Pose;
+use crate::sim::{Phase, SimVehicle};
+use crate::time::SimTime;
+
+/// One frame to send on one link.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Outgoing {
+    pub link: usize,
+    pub bytes: Vec<u8>,
+}
+
+/// Input that was dropped or refused, reported in a STATUSTEXT and the log.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct BadInput {
+    /// Datagrams with bytes that were not a valid frame (noise, CRC, truncation, unknown ids).
+    pub malformed: u32,
+    /// CRC-valid frames the dialect could not decode.
+    pub undecodable: u32,
+    /// Messages and commands addressed to another system.
+    pub other_system: u32,
+    /// Offboard setpoints refused (NaN, frame, range).
+    pub bad_setpoints: u32,
+    /// Commands with invalid parameters.
+    pub bad_commands: u32,
+    /// Mission uploads refused or timed out.
+    pub bad_missions: u32,
+}
+
+/// Enter/leave hysteresis of the proximity STATUSTEXT, on lambda_max.
+const PROXIMITY_ENTER: f64 = 1.02;
+const PROXIMITY_LEAVE: f64 = 1.01;
+/// Bad-input reports at most this often, s of sim time.
+const BAD_INPUT_REPORT_S: f64 = 2.0;
+
+pub struct MavVehicle {
+    system_id: u8,
+    geo: GeoFrame,
+    params: Params,
+    base_controller: ControllerConfig,
+    autopilot: Autopilot,
+    mission: MissionProto,
+    streams: Vec<StreamTable>,
+    seq: Vec<u8>,
+    battery: Battery,
+    battery_config: BatteryConfig,
+    out: Vec<Outgoing>,
+    bad: BadInput,
+    bad_reported: BadInput,
+    bad_reported_at: SimTime,
+    in_proximity: Option<String>,
+    unix_epoch_at_start_us: u64,
+    rotor_speed_max_rad_s: f64,
+    last_energy_t: SimTime,
+}
+
+fn mav_result(r: &Result<(), Refusal>) -> MavResult {
+    match r {
+        Ok(()) => MavResult::MAV_RESULT_ACCEPTED,
+        Err(Refusal::Denied(_)) => MavResult::MAV_RESULT_DENIED,
+        Err(Refusal::NotNow(_)) => MavResult::MAV_RESULT_TEMPORARILY_REJECTED,
+    }
+}
+
+impl MavVehicle {
+    /// `links` = number of UDP links (stream tables), from `config.link.endpoints`.
+    pub fn new(config: &Config, vehicle: &SimVehicle, unix_epoch_at_start_us: u64) -> MavVehicle {
+        let lc = &config.link;
+        let mut params = Params::new(&config.controller, lc.system_id);
+        for (name, v) in [
+            ("BAT1_N_CELLS", lc.battery.cells as f64),
+            ("BAT1_CAPACITY", lc.battery.capacity_mah),
+            ("BAT1_V_CHARGED", lc.battery.cell_v_charged),
+            ("BAT1_V_EMPTY", lc.battery.cell_v_empty),
+            ("BAT1_R_INTERNAL", lc.battery.internal_resistance_ohm),
+        ] {
+            if let Some(i) = params::index_of(name)
+                && params.set(i, v).is_err()
+            {
+                tracing::warn!(name, v, "battery config outside the param range; param default kept");
+            }
+        }
+        let autopilot = Autopilot::new(config, params.autopilot(), vehicle.pose());
+        MavVehicle {
+            system_id: lc.system_id,
+            geo: GeoFrame { lat_deg: lc.home_lat_deg, lon_deg: lc.home_lon_deg, alt_amsl_m: lc.home_alt_amsl_m },
+            base_controller: config.controller.clone(),
+            autopilot,
+            mission: MissionProto::new(),
+            streams: lc.endpoints.iter().map(|e| StreamTable::new(&e.rates_hz)).collect(),
+            seq: vec![0; lc.endpoints.len()],
+            battery: Battery::new(&lc.battery),
+            battery_config: lc.battery.clone(),
+            out: Vec::new(),
+            bad: BadInput::default(),
+            bad_reported: BadInput::default(),
+            bad_reported_at: SimTime::ZERO,
+            in_proximity: None,
+            unix_epoch_at_start_us,
+            rotor_speed_max_rad_s: config.vehicle.limits.rotor_speed_max_rad_s,
+            last_energy_t: SimTime::ZERO,
+            params,
+        }
+    }
+
+    pub fn autopilot(&self) -> &Autopilot {
+        &self.autopilot
+    }
+    pub fn bad_input(&self) -> BadInput {
+        self.bad
+    }
+    pub fn geo(&self) -> GeoFrame {
+        self.geo
+    }
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+    pub fn system_id(&self) -> u8 {
+        self.system_id
+    }
+
+    /// Frames produced since the last call.
+    pub fn take_outgoing(&mut self) -> Vec<Outgoing> {
+        std::mem::take(&mut self.out)
+    }
+
+    fn next_header(&mut self, link: usize) -> MavHeader {
+        let seq = self.seq.get(link).copied().unwrap_or(0);
+        if let Some(s) = self.seq.get_mut(link) {
+            *s = s.wrapping_add(1);
+        }
+        identity::header(self.system_id, seq)
+    }
+
+    fn send(&mut self, link: usize, msg: &MavMessage) {
+        let h = self.next_header(link);
+        self.out.push(Outgoing { link, bytes: codec::encode(&h, msg) });
+    }
+
+    fn send_all(&mut self, msg: &MavMessage) {
+        for link in 0..self.seq.len() {
+            self.send(link, msg);
+        }
+    }
+
+    fn text_all(&mut self, warning: bool, text: &str) {
+        self.send_all(&telemetry::statustext(warning, text));
+    }
+
+    fn item_context(&self) -> ItemContext {
+        ItemContext { geo: self.geo, home_z: self.autopilot.home().p.z, default_acceptance_m: self.autopilot.params().acceptance_radius_m }
+    }
+
+    /// Installs a mission (e.g. from `--mission FILE`); every item is checked.
+    pub fn load_mission(&mut self, items: Vec<MISSION_ITEM_INT_DATA>, vehicle: &mut SimVehicle) -> Result<(), String> {
+        let ctx = self.item_context();
+        let mut actions = Vec::with_capacity(items.len());
+        for (i, item) in items.iter().enumerate() {
+            let a = mission_items::to_action(item, &ctx).map_err(|e| format!("mission item {i} ({:?}): {e:?}", item.command))?;
+            actions.push((i as u16, a));
+        }
+        let items = items.into_iter().enumerate().map(|(i, it)| MISSION_ITEM_INT_DATA { seq: i as u16, ..it }).collect();
+        self.mission.load(items);
+        self.autopilot.set_mission(actions, vehicle);
+        Ok(())
+    }
+
+    // ---- input -----------------------------------------------------------------------------
+
+    /// Handles one datagram that arrived on `link`.
+    pub fn receive(&mut self, link: usize, bytes: &[u8], vehicle: &mut SimVehicle) {
+        let d = codec::decode_datagram(bytes);
+        if d.garbage_bytes > 0 {
+            self.bad.malformed += 1;
+            tracing::debug!(link, bytes = d.garbage_bytes, "malformed bytes dropped");
+        }
+        self.bad.undecodable += d.undecodable as u32;
+        for frame in d.frames {
+            match frame {
+                Inbound::Command(h, c) => self.on_command(link, &h, &c, vehicle),
+                Inbound::Message(h, m) => self.on_message(link, &h, &m, vehicle),
+            }
+        }
+    }
+
+    fn for_us(&mut self, target_system: Option<u8>) -> bool {
+        match target_system {
+            Some(t) if t != 0 && t != self.system_id => {
+                self.bad.other_system += 1;
+                false
+            }
+            _ => true,
+        }
+    }
+
+    fn on_message(&mut self, link: usize, h: &MavHeader, msg: &MavMessage, vehicle: &mut SimVehicle) {
+        use mavlink::Message;
+        // PING requests are broadcast (target 0); replies to others are not ours either.
+        if !self.for_us(msg.target_system_id()) {
+            return;
+        }
+        let peer = Peer { link, system_id: h.system_id as u8, component_id: h.component_id };
+        let now = vehicle.time();
+        match msg {
+            MavMessage::PARAM_REQUEST_LIST(_) | MavMessage::PARAM_REQUEST_READ(_) | MavMessage::PARAM_SET(_) => {
+                let mut changed = false;
+                match params::handle(&mut self.params, msg, &mut changed) {
+                    ParamReply::ToSender(ms) => {
+                        for m in ms {
+                            self.send(link, &m);
+                        }
+                    }
+                    ParamReply::ToAll(m, warning) => {
+                        self.send_all(&m);
+                        if let Some(w) = warning {
+                            self.text_all(true, &w);
+                        }
+                    }
+                    ParamReply::None => {}
+                }
+                if changed {
+                    self.apply_params(vehicle);
+                }
+            }
+            MavMessage::MISSION_COUNT(_)
+            | MavMessage::MISSION_ITEM_INT(_)
+            | MavMessage::MISSION_ITEM(_)
+            | MavMessage::MISSION_REQUEST_LIST(_)
+            | MavMessage::MISSION_REQUEST_INT(_)
+            | MavMessage::MISSION_REQUEST(_)
+            | MavMessage::MISSION_CLEAR_ALL(_)
+            | MavMessage::MISSION_ACK(_)
+            | MavMessage::MISSION_SET_CURRENT(_) => {
+                let ctx = self.item_context();
+                let validate = |item: &MISSION_ITEM_INT_DATA| mission_items::to_action(item, &ctx).map(|_| ());
+                let current = self.autopilot.current_item() as u16;
+                let out = self.mission.handle(peer, msg, now, current, &validate);
+                self.apply_mission_out(out, vehicle);
+            }
+            MavMessage::SET_MODE(m) => {
+                let r = self.set_mode(identity::mode_from_custom(m.custom_mode), vehicle);
+                if let Err(e) = r {
+                    self.text_all(true, e.reason());
+                }
+            }
+            MavMessage::SET_POSITION_TARGET_LOCAL_NED(m) => {
+                let yaw = nalgebra::Rotation3::from_matrix_unchecked(vehicle.pose().r).euler_angles().2;
+                match offboard::local_ned(m, yaw) {
+                    Ok(sp) => self.autopilot.offboard_position(sp, now),
+                    Err(e) => self.refuse_setpoint(e),
+                }
+            }
+            MavMessage::SET_POSITION_TARGET_GLOBAL_INT(m) => match offboard::global_int(m, &self.geo, self.autopilot.home().p.z) {
+                Ok(sp) => self.autopilot.offboard_position(sp, now),
+                Err(e) => self.refuse_setpoint(e),
+            },
+            MavMessage::SET_ATTITUDE_TARGET(m) => match offboard::attitude(m) {
+                Ok(r) => self.autopilot.offboard_attitude(r, now),
+                Err(e) => self.refuse_setpoint(e),
+            },
+            MavMessage::TIMESYNC(t) if t.tc1 == 0 => {
+                let reply = MavMessage::TIMESYNC(TIMESYNC_DATA {
+                    tc1: now.0.min(i64::MAX as u64) as i64,
+                    ts1: t.ts1,
+                    target_system: peer.system_id,
+                    target_component: peer.component_id,
+                });
+                self.send(link, &reply);
+            }
+            MavMessage::PING(p) if p.target_system == 0 => {
+                let reply = MavMessage::PING(PING_DATA {
+                    time_usec: p.time_usec,
+                    seq: p.seq,
+                    target_system: peer.system_id,
+                    target_component: peer.component_id,
+                });
+                self.send(link, &reply);
+            }
+            MavMessage::FILE_TRANSFER_PROTOCOL(f) => {
+                // No MAVFTP: a NAK (FileNotFound) makes MAVProxy fall back to PARAM_REQUEST_LIST.
+                let seq = u16::from_le_bytes([f.payload[0], f.payload[1]]).wrapping_add(1);
+                let mut payload = [0u8; 251];
+                payload[..2].copy_from_slice(&seq.to_le_bytes());
+                payload[2] = f.payload[2];
+                payload[3] = 129; // NAK
+                payload[4] = 1;
+                payload[5] = f.payload[3];
+                payload[12] = 10; // FileNotFound
+                let reply = MavMessage::FILE_TRANSFER_PROTOCOL(FILE_TRANSFER_PROTOCOL_DATA {
+                    target_network: 0,
+                    target_system: peer.system_id,
+                    target_component: peer.component_id,
+                    payload,
+                });
+                self.send(link, &reply);
+            }
+            MavMessage::SETUP_SIGNING(_) => {
+                tracing::warn!("SETUP_SIGNING received: signing is not enforced by this SITL; traffic stays unsigned");
+                self.text_all(true, "Signing not supported: traffic stays unsigned");
+            }
+            _ => tracing::trace!(id = msg.message_id(), "message ignored"),
+        }
+    }
+
+    fn refuse_setpoint(&mut self, e: offboard::Refused) {
+        self.bad.bad_setpoints += 1;
+        tracing::debug!(?e, "offboard setpoint refused");
+    }
+
+    fn apply_params(&mut self, vehicle: &mut SimVehicle) {
+        self.autopilot.set_params(self.params.autopilot());
+        vehicle.controller_mut().set_gains(&self.params.controller(&self.base_controller));
+        self.battery_config = BatteryConfig {
+            cells: self.params.get("BAT1_N_CELLS").max(1.0) as u64,
+            capacity_mah: self.params.get("BAT1_CAPACITY"),
+            cell_v_charged: self.params.get("BAT1_V_CHARGED"),
+            cell_v_empty: self.params.get("BAT1_V_EMPTY").min(self.params.get("BAT1_V_CHARGED") - 0.01),
+            internal_resistance_ohm: self.params.get("BAT1_R_INTERNAL"),
+            efficiency: self.battery_config.efficiency,
+        };
+        self.battery.reconfigure(&self.battery_config);
+    }
+
+    fn apply_mission_out(&mut self, out: Vec<MissionOut>, vehicle: &mut SimVehicle) {
+        for o in out {
+            match o {
+                MissionOut::Send(link, m) => {
+                    if let MavMessage::MISSION_ACK(a) = &m
+                        && a.mavtype != MavMissionResult::MAV_MISSION_ACCEPTED
+                        && a.mission_type == MavMissionType::MAV_MISSION_TYPE_MISSION
+                    {
+                        self.bad.bad_missions = self.mission.failed_uploads;
+                    }
+                    self.send(link, &m);
+                }
+                MissionOut::Replace(items) => {
+                    let ctx = self.item_context();
+                    let actions = items
+                        .iter()
+                        .enumerate()
+                        .filter_map(|(i, it)| mission_items::to_action(it, &ctx).ok().map(|a| (i as u16, a)))
+                        .collect();
+                    self.autopilot.set_mission(actions, vehicle);
+                    tracing::info!(items = items.len(), "mission replaced");
+                }
+                MissionOut::SetCurrent(seq) => {
+                    if let Err(e) = self.autopilot.set_current_item(seq as usize) {
+                        self.text_all(true, e.reason());
+                    }
+                    self.send_all(&telemetry::mission_current(&self.mission_view()));
+                }
+            }
+        }
+    }
+
+    fn set_mode(&mut self, mode: RequestedMode, vehicle: &mut SimVehicle) -> Result<(), Refusal> {
+        let RequestedMode::Mode(mode) = mode else {
+            return Err(Refusal::Denied("Mode not supported by this vehicle"));
+        };
+        // Repeated requests (MAVSDK retries with confirmation > 0) change nothing.
+        if mode == self.autopilot.mode() {
+            return Ok(());
+        }
+        match mode {
+            FlightMode::Hold | FlightMode::Posctl | FlightMode::Altctl => self.autopilot.hold(mode, vehicle),
+            FlightMode::Takeoff => self.autopilot.takeoff(None, vehicle),
+            FlightMode::Mission => self.autopilot.start_mission(None, vehicle),
+            FlightMode::ReturnToLaunch => self.autopilot.return_to_launch(vehicle),
+            FlightMode::Land => self.autopilot.land(None, None, vehicle),
+            FlightMode::Offboard => self.autopilot.start_offboard(vehicle),
+        }
+    }
+
+    fn on_command(&mut self, link: usize, h: &MavHeader, c: &RawCommand, vehicle: &mut SimVehicle) {
+        if !self.for_us(Some(c.target_system)) {
+            return;
+        }
+        if c.target_component != 0 && c.target_component != identity::AUTOPILOT_COMPID {
+            tracing::debug!(component = c.target_component, command = c.command, "command for another component ignored");
+            return;
+        }
+        let ctx = CommandContext { geo: self.geo, home_z: self.autopilot.home().p.z };
+        let request = commands::decode(c, &ctx);
+        let mut followups: Vec<MavMessage> = Vec::new();
+        let result = self.execute(request, link, vehicle, &mut followups);
+        if result != MavResult::MAV_RESULT_ACCEPTED {
+            tracing::info!(command = c.command, ?request, ?result, "command not accepted");
+        }
+        let ack = COMMAND_ACK_DATA {
+            command: MavCmd::MAV_CMD_NAV_WAYPOINT,
+            result,
+            progress: 0,
+            result_param2: 0,
+            target_system: h.system_id as u8,
+            target_component: h.component_id,
+        };
+        let header = self.next_header(link);
+        self.out.push(Outgoing { link, bytes: codec::encode_command_ack(&header, c.command, &ack) });
+        for m in followups {
+            self.send(link, &m);
+        }
+    }
+
+    fn refusal_text(&mut self, r: &Result<(), Refusal>) {
+        if let Err(e) = r {
+            self.text_all(true, e.reason());
+        }
+    }
+
+    fn execute(&mut self, request: Request, link: usize, vehicle: &mut SimVehicle, followups: &mut Vec<MavMessage>) -> MavResult {
+        let ap_mode = self.autopilot.mode();
+        let r = match request {
+            Request::Arm { force } => self.autopilot.arm(force, vehicle),
+            Request::Disarm { force } => self.autopilot.disarm(force, vehicle),
+            Request::Takeoff { height } => {
+                if ap_mode == FlightMode::Takeoff { Ok(()) } else { self.autopilot.takeoff(height, vehicle) }
+            }
+            Request::Land { xy, yaw } => {
+                if ap_mode == FlightMode::Land { Ok(()) } else { self.autopilot.land(xy, yaw, vehicle) }
+            }
+            Request::ReturnToLaunch => self.set_mode(RequestedMode::Mode(FlightMode::ReturnToLaunch), vehicle),
+            Request::SetMode(m) => self.set_mode(m, vehicle),
+            Request::MissionStart { first } => {
+                if ap_mode == FlightMode::Mission && first.is_none_or(|f| f == self.autopilot.current_item()) {
+                    Ok(())
+                } else {
+                    self.autopilot.start_mission(first, vehicle)
+                }
+            }
+            Request::Hold => self.set_mode(RequestedMode::Mode(FlightMode::Hold), vehicle),
+            Request::Reposition { lat_lon, height, yaw, speed } => {
+                let here = self.autopilot.reference().p;
+                let xy = lat_lon.and_then(|(lat, lon)| self.geo.to_world(lat, lon, 0.0)).map_or((here.x, here.y), |p| (p.x, p.y));
+                let z = height.unwrap_or(here.z);
+                self.autopilot.reposition(crate::model::Vec3::new(xy.0, xy.1, z), yaw, speed, vehicle)
+            }
+            Request::ChangeSpeed(s) => {
+                if s.is_nan() { Ok(()) } else { self.autopilot.change_speed(s) }
+            }
+            Request::SetMissionCurrent(seq) => {
+                let r = self.autopilot.set_current_item(seq as usize);
+                followups.push(telemetry::mission_current(&self.mission_view()));
+                r
+            }
+            Request::SetHome(p) => {
+                self.autopilot.set_home(p, vehicle);
+                let tel = vehicle.telemetry();
+                followups.push(telemetry::home_position(&self.view(&tel, vehicle)));
+                Ok(())
+            }
+            Request::RequestMessage(id) => return self.request_message(id, link, vehicle, followups),
+            Request::SetMessageInterval { message_id, interval_us } => {
+                return match self.streams.get_mut(link).map(|s| s.set_interval_us(message_id, interval_us, vehicle.time())) {
+                    Some(Ok(())) => MavResult::MAV_RESULT_ACCEPTED,
+                    Some(Err(super::streams::IntervalError::BadInterval)) => MavResult::MAV_RESULT_DENIED,
+                    _ => MavResult::MAV_RESULT_UNSUPPORTED,
+                };
+            }
+            Request::GetMessageInterval(id) => {
+                let interval_us = self.streams.get(link).map_or(0, |s| s.interval_us(id));
+                followups.push(MavMessage::MESSAGE_INTERVAL(MESSAGE_INTERVAL_DATA { interval_us, message_id: id.min(u16::MAX as u32) as u16 }));
+                Ok(())
+            }
+            Request::Terminate => {
+                self.text_all(true, "Flight termination: motors off");
+                self.autopilot.disarm(true, vehicle)
+            }
+            Request::Reboot | Request::Unsupported => return MavResult::MAV_RESULT_UNSUPPORTED,
+            Request::Invalid(reason) => {
+                self.bad.bad_commands += 1;
+                Err(Refusal::Denied(reason))
+            }
+        };
+        self.refusal_text(&r);
+        mav_result(&r)
+    }
+
+    fn request_message(&mut self, id: u32, link: usize, vehicle: &SimVehicle, followups: &mut Vec<MavMessage>) -> MavResult {
+        let tel = vehicle.telemetry();
+        let view = self.view(&tel, vehicle);
+        match id {
+            148 => followups.push(identity::autopilot_version(self.system_id)),
+            49 => followups.push(telemetry::gps_global_origin(&view)),
+            _ => match Stream::from_message_id(id) {
+                Some(s) => followups.extend(telemetry::messages(s, &view)),
+                None => return MavResult::MAV_RESULT_UNSUPPORTED,
+            },
+        }
+        let _ = link;
+        MavResult::MAV_RESULT_ACCEPTED
+    }
+
+    // ---- the tick ----------------------------------------------------------------------------
+
+    /// Before `vehicle.step()`: the autopilot sets the reference.
+    pub fn before_step(&mut self, vehicle: &mut SimVehicle) {
+        self.autopilot.update(vehicle);
+    }
+
+    /// After `vehicle.step()`: battery, events, streams and protocol timeouts.
+    pub fn after_step(&mut self, vehicle: &SimVehicle) {
+        let now = vehicle.time();
+        let tel = vehicle.telemetry();
+        let dt = now.saturating_sub(self.last_energy_t).as_secs_f64();
+        self.last_energy_t = now;
+        self.battery.update(tel.energy_j, tel.power_w, dt);
+
+        for e in self.autopilot.take_events() {
+            self.on_event(e, vehicle);
+        }
+        let out = self.mission.tick(now);
+        if !out.is_empty() {
+            for o in out {
+                if let MissionOut::Send(link, m) = o {
+                    self.send(link, &m);
+                }
+            }
+            self.bad.bad_missions = self.mission.failed_uploads;
+        }
+        self.watch_proximity(&tel, vehicle);
+        self.report_bad_input(now);
+
+        let due: Vec<(usize, Vec<Stream>)> = self.streams.iter_mut().map(|s| s.due(now)).enumerate().filter(|(_, d)| !d.is_empty()).collect();
+        if due.is_empty() {
+            return;
+        }
+        let view = self.view(&tel, vehicle);
+        let mut msgs = Vec::new();
+        for (link, streams) in due {
+            for s in streams {
+                for m in telemetry::messages(s, &view) {
+                    msgs.push((link, m));
+                }
+            }
+        }
+        for (link, m) in msgs {
+            self.send(link, &m);
+        }
+    }
+
+    fn on_event(&mut self, e: Event, vehicle: &SimVehicle) {
+        match e {
+            Event::ModeChanged(_) | Event::Armed | Event::Disarmed { .. } => {
+                let hb = identity::heartbeat(self.autopilot.mode(), vehicle.is_armed(), vehicle.is_armed());
+                self.send_all(&hb);
+                match e {
+                    Event::Armed => self.text_all(false, "Armed"),
+                    Event::Disarmed { reason } => self.text_all(false, &format!("Disarmed ({reason})")),
+                    _ => {}
+                }
+            }
+            Event::ItemReached(seq) => {
+                self.send_all(&MavMessage::MISSION_ITEM_REACHED(MISSION_ITEM_REACHED_DATA { seq }));
+                self.send_all(&telemetry::mission_current(&self.mission_view()));
+            }
+            Event::CurrentItem(_) | Event::MissionComplete => self.send_all(&telemetry::mission_current(&self.mission_view())),
+            Event::Text { warning, text } => self.text_all(warning, &text),
+        }
+    }
+
+    fn watch_proximity(&mut self, tel: &crate::sim::Telemetry, vehicle: &SimVehicle) {
+        let lambda_max = tel.lambda.iter().copied().fold(1.0, f64::max);
+        let surface = || match tel.rotor_surface.iter().flatten().next() {
+            Some(i) => vehicle.world().surfaces.get(*i).map_or("a surface".to_string(), |s| s.name.clone()),
+            None => "the ground".to_string(),
+        };
+        match &self.in_proximity {
+            None if lambda_max > PROXIMITY_ENTER && !tel.landed => {
+                let name = surface();
+                self.text_all(false, &format!("Proximity: entering {name} (lambda {lambda_max:.3})"));
+                self.in_proximity = Some(name);
+            }
+            Some(name) if lambda_max < PROXIMITY_LEAVE || tel.landed => {
+                let text = format!("Proximity: leaving {name}");
+                self.in_proximity = None;
+                self.text_all(false, &text);
+            }
+            _ => {}
+        }
+    }
+
+    fn report_bad_input(&mut self, now: SimTime) {
+        if self.bad == self.bad_reported || now.saturating_sub(self.bad_reported_at).as_secs_f64() < BAD_INPUT_REPORT_S {
+            return;
+        }
+        let b = self.bad;
+        tracing::warn!(?b, "bad input dropped or refused");
+        let text = format!(
+            "Dropped: {} bad frames, {} other sys, {} setp, {} cmd, {} mis",
+            b.malformed + b.undecodable,
+            b.other_system,
+            b.bad_setpoints,
+            b.bad_commands,
+            b.bad_missions
+        );
+        self.text_all(true, &text);
+        self.bad_reported = b;
+        self.bad_reported_at = now;
+    }
+
+    fn mission_view(&self) -> MissionView {
+        let ap = &self.autopilot;
+        MissionView {
+            seq: ap.current_item() as u16,
+            total: ap.mission_len() as u16,
+            state: ap.mission_state(),
+            in_mission_mode: ap.mode() == FlightMode::Mission,
+        }
+    }
+
+    fn landed_state(&self, vehicle: &SimVehicle) -> MavLandedState {
+        match vehicle.phase() {
+            Phase::Disarmed | Phase::Idle | Phase::Fault => MavLandedState::MAV_LANDED_STATE_ON_GROUND,
+            Phase::SpoolUp | Phase::Flying => {
+                if self.autopilot.is_taking_off() {
+                    MavLandedState::MAV_LANDED_STATE_TAKEOFF
+                } else if self.autopilot.is_landing() {
+                    MavLandedState::MAV_LANDED_STATE_LANDING
+                } else {
+                    MavLandedState::MAV_LANDED_STATE_IN_AIR
+                }
+            }
+        }
+    }
+
+    fn view<'a>(&'a self, tel: &'a crate::sim::Telemetry, vehicle: &SimVehicle) -> View<'a> {
+        View {
+            tel,
+            mode: self.autopilot.mode(),
+            armed: vehicle.is_armed(),
+            in_air: matches!(vehicle.phase(), Phase::SpoolUp | Phase::Flying),
+            landed_state: self.landed_state(vehicle),
+            home: self.autopilot.home(),
+            geo: self.geo,
+            battery: &self.battery,
+            prearm_ok: self.autopilot.prearm_failure(vehicle).is_none() || vehicle.is_armed(),
+            mission: self.mission_view(),
+            unix_epoch_at_start_us: self.unix_epoch_at_start_us,
+            rotor_speed_max_rad_s: self.rotor_speed_max_rad_s,
+        }
+    }
+
+    /// Home as a pose in W (for tests and logs).
+    pub fn home(&self) -> Pose {
+        self.autopilot.home()
+    }
+
+    /// The mission state as MISSION_CURRENT reports it.
+    pub fn mission_state(&self) -> MissionState {
+        self.autopilot.mission_state()
+    }
+
+    /// NED position of the vehicle as LOCAL_POSITION_NED reports it (for logs).
+    pub fn ned_position(vehicle: &SimVehicle) -> [f32; 3] {
+        convert::ned_from_world(&vehicle.pose().p)
+    }
+}

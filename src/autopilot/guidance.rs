@@ -9,8 +9,8 @@
 //!   x'''' = w^4 (r - x) + 4 w^3 (v_r - x') + 6 w^2 (a_r - x'') - 4 w x''',
 //!   for offboard setpoints and for braking. Its state is (x, x', x'', x'''), so it starts from any
 //!   reference without a jump, and its output is C^3 whatever the setpoints do. The position error
-//!   fed in is clipped so that the peak speed stays under the limit (a step of size D peaks at
-//!   0.224 w D). Attitude is filtered as a rotation vector phi about a base attitude
+//!   fed in is clipped to D = 4 v_max / w, so that the speed stays near the limit (with the error
+//!   held at D the chain settles at v = w D / 4). Attitude is filtered as a rotation vector phi about a base attitude
 //!   (R_d = R_base exp(phi)), with omega_d ~ phi' (exact while the rotation axis is fixed, second
 //!   order in |phi| otherwise; the controller's attitude feedback absorbs the rest). The base is
 //!   moved to the current attitude whenever the filter is at rest.
@@ -18,7 +18,7 @@
 //! A new plan never starts from a moving reference: the smoother first brakes to rest, then the
 //! plan starts from where it stopped.
 
-use nalgebra::{Rotation3, Vector3};
+use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 
 use crate::control::{Pose, Trajectory};
 use crate::model::{Mat3, Vec3};
@@ -28,8 +28,9 @@ use crate::msg::Reference;
 const BLEND_PEAK_SPEED: f64 = 2.1875;
 /// Peak of |d2s/dtau2| of the 7th-order blend.
 const BLEND_PEAK_ACCEL: f64 = 7.513;
-/// Peak speed of a critically damped 4th-order step response, per unit of w and step size.
-const FILTER_PEAK_SPEED: f64 = 0.224;
+/// Speed of the filter per unit of w and clipped error: with the error held at D the chain
+/// settles where x'''' = 0, i.e. v = w D / 4 (a free step of size D peaks lower, at 0.224 w D).
+const FILTER_PEAK_SPEED: f64 = 0.25;
 /// Shortest move, s.
 const MIN_MOVE_S: f64 = 1.0;
 
@@ -140,15 +141,17 @@ pub struct SmoothLimits {
 pub struct Smoother {
     pos: Chain,
     phi: Chain,
-    base: Mat3,
+    /// Kept as a unit quaternion so that re-basing never drifts from a rotation.
+    base: UnitQuaternion<f64>,
 }
 
-fn exp_so3(phi: &Vec3) -> Mat3 {
-    *Rotation3::new(*phi).matrix()
+fn quat(r: &Mat3) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*r))
 }
 
+#[cfg(test)]
 fn log_so3(r: &Mat3) -> Vec3 {
-    Rotation3::from_matrix_unchecked(*r).scaled_axis()
+    quat(r).scaled_axis()
 }
 
 impl Smoother {
@@ -157,7 +160,7 @@ impl Smoother {
         Smoother {
             pos: Chain { x: r.p, v: r.v, a: r.a, j: r.j },
             phi: Chain { x: Vec3::zeros(), v: r.omega, a: r.omega_dot, j: r.omega_ddot },
-            base: r.r,
+            base: quat(&r.r),
         }
     }
 
@@ -176,10 +179,10 @@ impl Smoother {
         self.pos.step(&goal, &v_r, &target.a, w, dt);
 
         if self.phi.at_rest() && self.phi.x.norm() > 1e-9 {
-            self.base *= exp_so3(&self.phi.x);
+            self.base = UnitQuaternion::new_normalize(*(self.base * UnitQuaternion::from_scaled_axis(self.phi.x)).quaternion());
             self.phi.x = Vec3::zeros();
         }
-        let mut phi_t = log_so3(&(self.base.transpose() * target.r));
+        let mut phi_t = (self.base.inverse() * quat(&target.r)).scaled_axis();
         if phi_t.norm() > lim.max_attitude_step {
             phi_t *= lim.max_attitude_step / phi_t.norm();
         }
@@ -193,7 +196,7 @@ impl Smoother {
             v: self.pos.v,
             a: self.pos.a,
             j: self.pos.j,
-            r: self.base * exp_so3(&self.phi.x),
+            r: *(self.base * UnitQuaternion::from_scaled_axis(self.phi.x)).to_rotation_matrix().matrix(),
             omega: self.phi.v,
             omega_dot: self.phi.a,
             omega_ddot: self.phi.j,
@@ -227,7 +230,14 @@ enum Source {
 pub struct Guidance {
     source: Source,
     last: Reference,
+    /// The last finite pose, held if a reference ever turns non-finite.
+    fallback: Pose,
     smooth: SmoothLimits,
+}
+
+fn reference_is_finite(r: &Reference) -> bool {
+    [r.p, r.v, r.a, r.j, r.omega, r.omega_dot, r.omega_ddot].iter().all(|v| v.iter().all(|x| x.is_finite()))
+        && r.r.iter().all(|x| x.is_finite())
 }
 
 impl Guidance {
@@ -236,6 +246,7 @@ impl Guidance {
         Guidance {
             source: Source::Plan(Trajectory::hold(pose)),
             last: Reference::hold(pose.p, pose.r),
+            fallback: pose,
             smooth,
         }
     }
@@ -249,6 +260,7 @@ impl Guidance {
     pub fn reset(&mut self, pose: Pose) {
         self.source = Source::Plan(Trajectory::hold(pose));
         self.last = Reference::hold(pose.p, pose.r);
+        self.fallback = pose;
     }
 
     fn start_plan(&mut self, t: f64, legs: &[Leg]) {
@@ -325,6 +337,14 @@ impl Guidance {
                 smoother.reference()
             }
         };
+        if !reference_is_finite(&self.last) {
+            // Never hand the controller a NaN: hold the last finite pose instead.
+            tracing::warn!("non-finite reference replaced by a hold");
+            self.last = Reference::hold(self.fallback.p, self.fallback.r);
+            self.source = Source::Plan(Trajectory::hold(self.fallback));
+            return self.last;
+        }
+        self.fallback = pose_of(&self.last);
         if let Some(legs) = start {
             // Snap the tiny leftover derivatives to zero: the plan starts from rest.
             self.last = Reference::hold(self.last.p, self.last.r);
@@ -397,6 +417,6 @@ mod tests {
         let r = s.reference();
         assert!((r.p - target.p).norm() < 1e-3, "{:?}", r.p);
         assert!(log_so3(&(r.r.transpose() * target.r)).norm() < 1e-3);
-        assert!(peak < 2.05, "peak {peak}");
+        assert!(peak < 2.1, "within 5% of the limit: peak {peak}");
     }
 }

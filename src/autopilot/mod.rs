@@ -798,3 +798,54 @@ impl Autopilot {
         self.item_phase = ItemPhase::Moving;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::default_config;
+
+    fn setup() -> (SimVehicle, Autopilot) {
+        let c = default_config().unwrap();
+        let v = SimVehicle::on_ground(&c, 0.0, 0.0, 0.0).unwrap();
+        let ap = Autopilot::new(&c, AutopilotParams::default(), v.pose());
+        (v, ap)
+    }
+
+    fn fly(v: &mut SimVehicle, ap: &mut Autopilot, seconds: f64) {
+        let end = v.time().as_secs_f64() + seconds;
+        while v.time().as_secs_f64() < end {
+            ap.update(v);
+            v.step();
+        }
+    }
+
+    #[test]
+    fn offboard_holds_position_and_a_10_degree_roll() {
+        let (mut v, mut ap) = setup();
+        ap.arm(false, &mut v).unwrap();
+        ap.takeoff(Some(2.0), &mut v).unwrap();
+        fly(&mut v, &mut ap, 8.0);
+        assert_eq!(ap.mode(), FlightMode::Hold);
+        assert!((v.pose().p.z - 2.1).abs() < 0.02, "{:?}", v.pose().p);
+        let sp = PositionSetpoint { p: Some(Vec3::new(1.0, -1.0, 2.1)), yaw: Some(-1.0), ..Default::default() };
+        ap.offboard_position(sp, v.time());
+        ap.start_offboard(&mut v).unwrap();
+        for _ in 0..100 {
+            ap.offboard_position(sp, v.time());
+            fly(&mut v, &mut ap, 0.1);
+        }
+        assert!((v.pose().p - Vec3::new(1.0, -1.0, 2.1)).norm() < 0.02, "{:?}", v.pose().p);
+        let roll = *Rotation3::from_euler_angles(10f64.to_radians(), 0.0, -1.0).matrix();
+        for _ in 0..100 {
+            ap.offboard_position(sp, v.time());
+            ap.offboard_attitude(roll, v.time());
+            fly(&mut v, &mut ap, 0.1);
+        }
+        let (r, _, y) = Rotation3::from_matrix_unchecked(v.pose().r).euler_angles();
+        assert!((r.to_degrees() - 10.0).abs() < 0.5 && (y + 1.0).abs() < 0.01, "roll {} yaw {y}", r.to_degrees());
+        assert!((v.pose().p - Vec3::new(1.0, -1.0, 2.1)).norm() < 0.02, "position held while rolled: {:?}", v.pose().p);
+        // setpoints stop: HOLD after COM_OF_LOSS_T
+        fly(&mut v, &mut ap, 1.5);
+        assert_eq!(ap.mode(), FlightMode::Hold);
+    }
+}

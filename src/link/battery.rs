@@ -54,7 +54,7 @@ impl Battery {
 
     /// Advances by the rotor energy `energy_j` (total since start, eq. 5.13) at `power_w`.
     pub fn update(&mut self, energy_j: f64, power_w: f64, dt: f64) {
-        let drawn = energy_j / self.config.efficiency;
+        self.drawn_j = energy_j / self.config.efficiency;
         let p = (power_w / self.config.efficiency).max(0.0);
         let ocv = self.open_circuit_v();
         // P = V I with V = OCV - R I: the smaller root of R I^2 - OCV I + P = 0.
@@ -65,7 +65,6 @@ impl Battery {
         } else {
             p / ocv.max(1e-3)
         };
-        self.drawn_j = drawn;
         self.current_a = current;
         self.voltage_v = ocv - r * current;
         self.charge_as += current * dt.max(0.0);

@@ -46,6 +46,12 @@ pub fn quat_ned_frd(q_wb: &UnitQuaternion<f64>) -> [f32; 4] {
     [q.w as f32, q.i as f32, -q.j as f32, -q.k as f32]
 }
 
+/// A rotation matrix as a unit quaternion, in closed form (nalgebra's `from_matrix` iterates
+/// and never ends on a matrix with NaN in it).
+pub fn unit_quaternion(r: &crate::model::Mat3) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(*r))
+}
+
 /// MAVLink [w, x, y, z] (NED <- FRD) -> R_wb. `None` when not finite or of zero norm.
 pub fn q_wb_from_ned_frd(q: [f32; 4]) -> Option<UnitQuaternion<f64>> {
     let raw = Quaternion::new(q[0] as f64, q[1] as f64, -(q[2] as f64), -(q[3] as f64));

@@ -93,7 +93,7 @@ pub fn mission_current(m: &MissionView) -> MavMessage {
 pub fn home_position(v: &View) -> MavMessage {
     let g = v.geo.to_global(&v.home.p);
     let n = convert::ned_from_world(&v.home.p);
-    let q = convert::quat_ned_frd(&nalgebra::UnitQuaternion::from_matrix(&v.home.r));
+    let q = convert::quat_ned_frd(&convert::unit_quaternion(&v.home.r));
     MavMessage::HOME_POSITION(HOME_POSITION_DATA {
         latitude: g.lat_e7,
         longitude: g.lon_e7,
@@ -277,7 +277,7 @@ pub fn messages(stream: Stream, v: &View) -> Vec<MavMessage> {
         }
         Stream::AttitudeTarget => {
             let r = &t.reference;
-            let q = convert::quat_ned_frd(&nalgebra::UnitQuaternion::from_matrix(&r.r));
+            let q = convert::quat_ned_frd(&convert::unit_quaternion(&r.r));
             let w = convert::frd_from_body(&r.omega);
             MavMessage::ATTITUDE_TARGET(ATTITUDE_TARGET_DATA {
                 time_boot_ms: ms(now),

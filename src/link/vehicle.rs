@@ -578,25 +578,25 @@ impl MavVehicle {
         }
     }
 
+    /// STATUSTEXT when the vehicle enters or leaves a surface's influence (lambda_max with
+    /// hysteresis; the surface named is the one under the rotors, or the ground).
     fn watch_proximity(&mut self, tel: &crate::sim::Telemetry, vehicle: &SimVehicle) {
         let lambda_max = tel.lambda.iter().copied().fold(1.0, f64::max);
-        let surface = || match tel.rotor_surface.iter().flatten().next() {
+        let threshold = if self.in_proximity.is_some() { PROXIMITY_LEAVE } else { PROXIMITY_ENTER };
+        let now = (lambda_max > threshold && !tel.landed).then(|| match tel.rotor_surface.iter().flatten().next() {
             Some(i) => vehicle.world().surfaces.get(*i).map_or("a surface".to_string(), |s| s.name.clone()),
             None => "the ground".to_string(),
-        };
-        match &self.in_proximity {
-            None if lambda_max > PROXIMITY_ENTER && !tel.landed => {
-                let name = surface();
-                self.text_all(false, &format!("Proximity: entering {name} (lambda {lambda_max:.3})"));
-                self.in_proximity = Some(name);
-            }
-            Some(name) if lambda_max < PROXIMITY_LEAVE || tel.landed => {
-                let text = format!("Proximity: leaving {name}");
-                self.in_proximity = None;
-                self.text_all(false, &text);
-            }
-            _ => {}
+        });
+        if now == self.in_proximity {
+            return;
         }
+        if let Some(old) = self.in_proximity.take() {
+            self.text_all(false, &format!("Proximity: leaving {old}"));
+        }
+        if let Some(name) = &now {
+            self.text_all(false, &format!("Proximity: entering {name} (lambda {lambda_max:.3})"));
+        }
+        self.in_proximity = now;
     }
 
     fn report_bad_input(&mut self, now: SimTime) {

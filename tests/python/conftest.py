@@ -1,0 +1,139 @@
+"""Fixtures for the real-client tests: a tiltsim SITL process on free loopback ports.
+
+The binary is target/release/tiltsim (tools/test-all.sh builds it). Each test gets its own
+SITL with its own ports, so tests never collide with each other or with a running `tiltsim run`.
+"""
+import os
+import socket
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink import mavutil  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[2]
+BINARY = ROOT / "target" / "release" / "tiltsim"
+HOME_LAT, HOME_LON, HOME_ALT = 47.397742, 8.545594, 488.0
+M_PER_DEG = 6_371_000.0 * 3.141592653589793 / 180.0
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def north_east(lat_deg, lon_deg):
+    import math
+    return ((lat_deg - HOME_LAT) * M_PER_DEG, (lon_deg - HOME_LON) * M_PER_DEG * math.cos(math.radians(HOME_LAT)))
+
+
+def lat_lon(north_m, east_m):
+    import math
+    return HOME_LAT + north_m / M_PER_DEG, HOME_LON + east_m / (M_PER_DEG * math.cos(math.radians(HOME_LAT)))
+
+
+class Sitl:
+    """A running `tiltsim run` whose GCS link sends to `gcs_port` and API link to `api_port`."""
+
+    def __init__(self, tmp: Path, speed: float, mission=None):
+        self.gcs_port = free_port()
+        self.api_port = free_port()
+        cfg = tmp / "ports.toml"
+        cfg.write_text(
+            "[link.gcs]\nlocal_port = 0\nremote = \"127.0.0.1:%d\"\n"
+            "[link.api]\nlocal_port = 0\nremote = \"127.0.0.1:%d\"\n" % (self.gcs_port, self.api_port)
+        )
+        self.out = tmp / "run"
+        args = [str(BINARY), "--config", str(cfg), "run", "--speed", str(speed), "--out", str(self.out)]
+        if mission:
+            args += ["--mission", str(mission)]
+        self.log = open(tmp / "sitl.log", "w")
+        self.proc = subprocess.Popen(args, stdout=self.log, stderr=subprocess.STDOUT, cwd=ROOT)
+        self.speed = speed
+
+    def stop(self):
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+        self.log.close()
+
+
+@pytest.fixture
+def sitl_factory(tmp_path):
+    started = []
+
+    def start(speed=5.0, mission=None):
+        s = Sitl(tmp_path, speed, mission)
+        started.append(s)
+        return s
+
+    yield start
+    for s in started:
+        s.stop()
+        assert s.proc.returncode in (0, -15), "the SITL exited with %s; log: %s" % (
+            s.proc.returncode, (tmp_path / "sitl.log").read_text()[-2000:])
+
+
+class Listener(threading.Thread):
+    """pymavlink on a link, in the background: keeps the latest of each message type and the
+    energy_j values, so a test driven by another client can check outcomes."""
+
+    def __init__(self, port):
+        super().__init__(daemon=True)
+        self.conn = mavutil.mavlink_connection("udpin:127.0.0.1:%d" % port)
+        self.latest = {}
+        self.energy = []
+        self.texts = []
+        self.positions = []
+        self.running = True
+        self.start()
+
+    def run(self):
+        while self.running:
+            m = self.conn.recv_match(blocking=True, timeout=0.2)
+            if m is None:
+                continue
+            t = m.get_type()
+            self.latest[t] = m
+            if t == "NAMED_VALUE_FLOAT" and m.name == "energy_j":
+                self.energy.append(m.value)
+            elif t == "STATUSTEXT":
+                self.texts.append(m.text)
+            elif t == "GLOBAL_POSITION_INT":
+                self.positions.append((m.lat * 1e-7, m.lon * 1e-7, m.relative_alt / 1000.0))
+
+    def close(self):
+        self.running = False
+        self.join(timeout=2)
+        self.conn.close()
+
+
+@pytest.fixture
+def listener_factory():
+    made = []
+
+    def make(port):
+        l = Listener(port)
+        made.append(l)
+        return l
+
+    yield make
+    for l in made:
+        l.close()
+
+
+def wait_until(pred, timeout_s, what):
+    end = time.time() + timeout_s
+    while time.time() < end:
+        if pred():
+            return
+        time.sleep(0.05)
+    raise AssertionError("timed out waiting for " + what)

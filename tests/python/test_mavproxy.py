@@ -1,0 +1,57 @@
+"""MAVProxy headless on the GCS link: fetch the parameters, set one, arm and take off.
+Commands go in on stdin; MAVProxy 1.8.75 only reads stdin without --non-interactive.
+MAVProxy forwards the vehicle's traffic to a pymavlink listener (--out), which checks the outcome."""
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+from conftest import free_port, wait_until
+
+SPEED = 5.0
+
+
+def test_mavproxy_loads_params_arms_and_takes_off(sitl_factory, listener_factory, tmp_path):
+    sitl = sitl_factory(SPEED)
+    out_port = free_port()
+    watch = listener_factory(out_port)
+    mavproxy = Path(sys.executable).parent / "mavproxy.py"
+    proc = subprocess.Popen(
+        [sys.executable, str(mavproxy), "--master=udpin:127.0.0.1:%d" % sitl.gcs_port, "--out=udp:127.0.0.1:%d" % out_port,
+         "--no-state", "--default-modules=link,param,mode,arm,cmdlong,wp",
+         "--state-basedir=%s" % tmp_path],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=tmp_path)
+    lines = []
+    threading.Thread(target=lambda: [lines.append(l) for l in proc.stdout], daemon=True).start()
+
+    def said(text):
+        return any(text in l for l in lines)
+
+    def cmd(c):
+        proc.stdin.write(c + "\n")
+        proc.stdin.flush()
+
+    try:
+        wait_until(lambda: said("online system 1"), 30, "MAVProxy to see the vehicle")
+        wait_until(lambda: said("Received") and said("parameters"), 60, "the parameter list")
+        cmd("param set MIS_TAKEOFF_ALT 3.5")
+        wait_until(lambda: "PARAM_VALUE" in watch.latest and watch.latest["PARAM_VALUE"].param_id == "MIS_TAKEOFF_ALT"
+                   and abs(watch.latest["PARAM_VALUE"].param_value - 3.5) < 1e-6, 20, "the param echo")
+        cmd("arm throttle")
+        wait_until(lambda: "HEARTBEAT" in watch.latest and watch.latest["HEARTBEAT"].base_mode & 128, 20, "armed")
+        cmd("takeoff 3")  # NAV_TAKEOFF param7 = 3: relative (the spec's heuristic)
+        wait_until(lambda: "GLOBAL_POSITION_INT" in watch.latest and abs(watch.latest["GLOBAL_POSITION_INT"].relative_alt - 3000) < 50,
+                   60, "3 m above home")
+        assert watch.energy and watch.energy[-1] > 0.0
+        received = [l for l in lines if "Received" in l and "parameters" in l]
+        assert received, lines[-20:]
+    except AssertionError:
+        print("".join(lines[-40:]))
+        raise
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()

@@ -5,11 +5,17 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use tiltsim::config::{self, Config, Setup};
+use tiltsim::sim::fault::ScheduledFault;
 use tiltsim::sim::report::run_and_write;
 use tiltsim::sim::scenario::Mission;
+use tiltsim::sim::sweep::{Shard, Sweep, merge, run_shard};
 
 #[derive(Parser)]
-#[command(name = "tiltsim", version, about = "Variable-tilt hexarotor SITL with the proximity-aware thesis controller")]
+#[command(
+    name = "tiltsim",
+    version,
+    about = "Variable-tilt hexarotor SITL with the proximity-aware thesis controller"
+)]
 struct Cli {
     /// Configuration files overlaid on the embedded defaults, in order (any of the sections
     /// [vehicle], [controller], [world], [sim]).
@@ -57,6 +63,21 @@ enum Command {
         /// Only these setups (reference, extended-model, extended-control); default all three.
         #[arg(long = "setup")]
         setups: Vec<String>,
+        /// Inject an actuator fault: rotor3@t=20s, tilt2@t=5s (stuck where it is) or
+        /// tilt2=10deg@t=5s. Repeatable.
+        #[arg(long = "fault")]
+        faults: Vec<ScheduledFault>,
+        /// Run a sweep file (parameters x flights x setups x seeds) instead of NAME.
+        #[arg(long, conflicts_with_all = ["setups", "faults"])]
+        sweep: Option<PathBuf>,
+        /// With --sweep: run only jobs i, i+N, i+2N, ... (e.g. $SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT).
+        #[arg(long, default_value = "0/1", requires = "sweep")]
+        shard: Shard,
+    },
+    /// Merge the shard files of a sweep (every DIR/shard-*.json) into DIR/summary.json and .md.
+    Merge {
+        /// The directory the shards wrote to.
+        dir: PathBuf,
     },
     /// Measure the cost of a physics + control step and real-time factors.
     Bench {
@@ -95,28 +116,19 @@ fn load_config(files: &[PathBuf]) -> Result<Config, config::ConfigError> {
     config::load(&refs)
 }
 
-fn select_missions(name: &str) -> Result<Vec<Mission>, Box<dyn std::error::Error + Send + Sync>> {
-    let builtin = Mission::builtin()?;
-    if name == "all" {
-        return Ok(builtin);
-    }
-    if let Some(m) = builtin.iter().find(|m| m.name == name) {
-        return Ok(vec![m.clone()]);
-    }
-    let path = PathBuf::from(name);
-    if path.exists() {
-        return Ok(vec![Mission::load(&path)?]);
-    }
-    Err(format!("unknown flight \"{name}\": expected flight1, flight2, flight3, all or a mission file").into())
-}
-
 fn parse_setups(names: &[String]) -> Result<Vec<Setup>, String> {
     if names.is_empty() {
         return Ok(Setup::ALL.to_vec());
     }
     names
         .iter()
-        .map(|n| Setup::parse(n).ok_or_else(|| format!("unknown setup \"{n}\": expected reference, extended-model or extended-control")))
+        .map(|n| {
+            Setup::parse(n).ok_or_else(|| {
+                format!(
+                    "unknown setup \"{n}\": expected reference, extended-model or extended-control"
+                )
+            })
+        })
         .collect()
 }
 
@@ -167,19 +179,67 @@ fn wait_for_stop(sitl: &tiltsim::link::Sitl) -> std::io::Result<()> {
     })
 }
 
-fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+fn run(mut cli: Cli) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
     let config = load_config(&cli.config)?;
     let mut progress = |line: &str| eprintln!("{line}");
-    match cli.command.unwrap_or(Command::Run(RunArgs { speed: 1.0, ..Default::default() })) {
+    match cli.command.take().unwrap_or(Command::Run(RunArgs {
+        speed: 1.0,
+        ..Default::default()
+    })) {
         Command::Run(args) => run_sitl(config, args)?,
-        Command::Scenario { name, out, setups } => {
-            let missions = select_missions(&name)?;
-            let setups = parse_setups(&setups)?;
-            let runs = run_and_write(&config, &missions, &setups, &out, &mut progress)?;
-            println!("{}", tiltsim::sim::report::summary_markdown(&runs));
-            eprintln!("logs, figures, summary.md and summary.json in {}", out.display());
+        Command::Scenario {
+            sweep: Some(sweep),
+            shard,
+            out,
+            ..
+        } => {
+            let sweep = Sweep::load(&sweep)?;
+            let refs: Vec<&std::path::Path> = cli.config.iter().map(|p| p.as_path()).collect();
+            let base = config::read_sources(&refs)?;
+            let path = run_shard(&base, &sweep, shard, &out, &mut progress)?;
+            eprintln!(
+                "shard {shard} of sweep \"{}\" written to {}",
+                sweep.name,
+                path.display()
+            );
         }
-        Command::Bench { json, seconds, fleet } => {
+        Command::Merge { dir } => {
+            let m = merge(&dir)?;
+            eprintln!(
+                "sweep \"{}\": {} of {} jobs merged, {} missing, {} failed; summary in {}",
+                m.sweep,
+                m.results.len(),
+                m.jobs_total,
+                m.missing.len(),
+                m.failed.len(),
+                dir.join("summary.md").display()
+            );
+            if !m.missing.is_empty() {
+                return Err(format!("jobs missing from the shards: {:?}", m.missing).into());
+            }
+        }
+        Command::Scenario {
+            name,
+            out,
+            setups,
+            faults,
+            sweep: None,
+            ..
+        } => {
+            let missions = Mission::select(&name)?;
+            let setups = parse_setups(&setups)?;
+            let runs = run_and_write(&config, &missions, &setups, &faults, &out, &mut progress)?;
+            println!("{}", tiltsim::sim::report::summary_markdown(&runs));
+            eprintln!(
+                "logs, figures, summary.md and summary.json in {}",
+                out.display()
+            );
+        }
+        Command::Bench {
+            json,
+            seconds,
+            fleet,
+        } => {
             let r = tiltsim::bench::run_bench(&config, seconds, fleet)?;
             if json {
                 println!("{}", serde_json::to_string(&r)?);
@@ -187,7 +247,13 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
                 println!(
                     "one physics+control step: {:.0} ns ({} Hz physics, {} Hz control, log at {} Hz)\n\
                      real-time factor, 1 vehicle: {:.0}x\nreal-time factor, {} vehicles: {:.1}x",
-                    r.ns_per_step, r.physics_rate_hz, r.control_rate_hz, r.log_rate_hz, r.realtime_factor_1, r.fleet_size, r.realtime_factor_100
+                    r.ns_per_step,
+                    r.physics_rate_hz,
+                    r.control_rate_hz,
+                    r.log_rate_hz,
+                    r.realtime_factor_1,
+                    r.fleet_size,
+                    r.realtime_factor_100
                 );
             }
         }

@@ -2,9 +2,9 @@
 //! download round trip, RTL, and offboard position plus a held 10 degree roll.
 #![allow(deprecated)]
 
-mod common;
+mod link_common;
 
-use common::*;
+use link_common::*;
 use mavlink::dialects::common::*;
 
 const HOME_LAT: f64 = 47.397742;

@@ -2,9 +2,9 @@
 //! parameters, message intervals, the NED boundary and bad input.
 #![allow(deprecated)]
 
-mod common;
+mod link_common;
 
-use common::*;
+use link_common::*;
 use mavlink::dialects::common::*;
 
 #[test]

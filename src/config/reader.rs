@@ -210,7 +210,62 @@ impl<'a> Section<'a> {
                 out
             }
             Some(v) => {
-                self.problem(key, format!("expected an array of numbers, found {}", describe(v)));
+                self.problem(
+                    key,
+                    format!("expected an array of numbers, found {}", describe(v)),
+                );
+                Vec::new()
+            }
+            None => Vec::new(),
+        }
+    }
+
+    /// An array of strings.
+    pub fn string_array(&mut self, key: &str) -> Vec<String> {
+        self.array(key)
+            .into_iter()
+            .enumerate()
+            .filter_map(|(i, v)| match v {
+                Value::String(s) => Some(s),
+                other => {
+                    self.problem(
+                        &format!("{key}[{i}]"),
+                        format!("expected a string, found {}", describe(&other)),
+                    );
+                    None
+                }
+            })
+            .collect()
+    }
+
+    /// An array of non-negative integers.
+    pub fn u64_array(&mut self, key: &str) -> Vec<u64> {
+        self.array(key)
+            .into_iter()
+            .enumerate()
+            .filter_map(|(i, v)| match v {
+                Value::Integer(n) if n >= 0 => Some(n as u64),
+                other => {
+                    self.problem(
+                        &format!("{key}[{i}]"),
+                        format!(
+                            "expected a non-negative integer, found {}",
+                            describe(&other)
+                        ),
+                    );
+                    None
+                }
+            })
+            .collect()
+    }
+
+    /// An array of any values.
+    pub fn array(&mut self, key: &str) -> Vec<Value> {
+        match self.get(key) {
+            Some(Value::Array(a)) => a.clone(),
+            Some(v) => {
+                let d = describe(v);
+                self.problem(key, format!("expected an array, found {d}"));
                 Vec::new()
             }
             None => Vec::new(),
@@ -265,7 +320,10 @@ impl<'a> Section<'a> {
                         Value::Table(t) => out.push((format!("{}[{i}]", self.key_path(key)), t)),
                         other => {
                             let d = describe(other);
-                            self.problem(&format!("{key}[{i}]"), format!("expected a table, found {d}"))
+                            self.problem(
+                                &format!("{key}[{i}]"),
+                                format!("expected a table, found {d}"),
+                            )
                         }
                     }
                 }

@@ -4,13 +4,17 @@
 
 use crate::config::{AccelerationFeedback, ControllerConfig, VehicleConfig};
 use crate::model::allocation::{
-    jerk_drift, jerk_matrix, solve_allocation, RotorInputs, Vec12, Vec6,
+    JerkMatrix, RotorInputs, Vec6, Vec12, jerk_drift, jerk_model, solve_allocation,
 };
-use crate::model::cost::{total_cost, CostParams};
-use crate::model::proximity::{omega_rest_near_surface, ProximityLaw};
-use crate::model::{Geometry, Mat3, Rotors, Vec3, N};
-use crate::msg::{ActuatorCommand, Reference, StateEstimate};
+use crate::model::cost::{CostParams, total_cost};
+use crate::model::proximity::{ProximityLaw, omega_rest_near_surface};
+use crate::model::{Geometry, Mat3, N, Rotors, Vec3};
+use crate::msg::{ActuatorCommand, ActuatorHealth, Reference, StateEstimate};
 use crate::world::World;
+
+use super::feedback::{
+    ErrorGains, angular_jerk_reference, null_space_gradient, position_jerk_reference,
+};
 
 /// What the controller computed in its last step, for logs, telemetry and tests.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -38,11 +42,15 @@ pub struct Controller {
     law: ProximityLaw,
     map: World,
     gains: ControllerConfig,
+    /// K_p1..K_p3 and K_w1..K_w3 of eq. 4.11 and 4.13.
+    position_gains: ErrorGains,
+    attitude_gains: ErrorGains,
     aware: bool,
     inertia_inv: Mat3,
     omega_min_sq: f64,
     /// Unit of Omega_dot in the allocation, (rad/s)^2 (see [`solve_allocation`]).
     omega_scale: f64,
+    health: ActuatorHealth,
     pub last: ControllerDiagnostics,
 }
 
@@ -63,9 +71,12 @@ impl Controller {
             map,
             aware: gains.setup.controller_has_proximity(),
             gains: gains.clone(),
+            position_gains: ErrorGains::position(gains),
+            attitude_gains: ErrorGains::attitude(gains),
             inertia_inv,
             omega_min_sq: gains.omega_min_rad_s.powi(2),
             omega_scale: omega_rest,
+            health: ActuatorHealth::default(),
             last: ControllerDiagnostics {
                 omega_rest: [omega_rest; N],
                 lambda_model: [1.0; N],
@@ -79,6 +90,11 @@ impl Controller {
         }
     }
 
+    /// Tells the controller which actuators are broken; it allocates with the others.
+    pub fn set_actuator_health(&mut self, health: ActuatorHealth) {
+        self.health = health;
+    }
+
     pub fn geometry(&self) -> &Geometry {
         &self.geom
     }
@@ -88,6 +104,8 @@ impl Controller {
         let setup = self.gains.setup;
         self.gains = gains.clone();
         self.gains.setup = setup;
+        self.position_gains = ErrorGains::position(gains);
+        self.attitude_gains = ErrorGains::attitude(gains);
         self.omega_min_sq = gains.omega_min_rad_s.powi(2);
     }
 
@@ -102,9 +120,14 @@ impl Controller {
             let hub = est.p_w + est.r_wb * self.geom.rotor_pos_b[i];
             let below = self.map.surface_below(&hub, self.geom.radius_m, &self.law);
             let h = hub.z - below.top_z;
-            let axis = est.r_wb * self.geom.rotor_axis_b(i, est.alpha[i]);
-            let daxis = est.r_wb * self.geom.rotor_axis_b_dalpha(i, est.alpha[i]);
-            (lambda[i], dlambda[i]) = self.law.lambda_with_derivative(&axis, &daxis, h, below.coverage);
+            if h >= self.law.cutoff_height_m {
+                continue; // out of reach: lambda = 1, free resting speed
+            }
+            let (axis_b, daxis_b) = self.geom.rotor_axis_and_dalpha_b(i, est.alpha[i]);
+            let (axis, daxis) = (est.r_wb * axis_b, est.r_wb * daxis_b);
+            (lambda[i], dlambda[i]) =
+                self.law
+                    .lambda_with_derivative(&axis, &daxis, h, below.coverage);
             // (5.7) Omega_rest(d) = m g / (n c_f lambda_max(d))
             rest[i] = omega_rest_near_surface(free, self.law.lambda_max(h, below.coverage));
         }
@@ -115,7 +138,15 @@ impl Controller {
     pub fn step(&mut self, est: &StateEstimate, reference: &Reference) -> ActuatorCommand {
         let (lambda, dlambda, omega_rest) = self.rotor_model(est);
         let omega_sq = est.omega_sq.map(|w| w.max(0.0));
-        let (f_b, tau_b) = self.geom.body_wrench(&omega_sq, &est.alpha, &lambda);
+        // (4.8) A(alpha, Omega), with the body wrench of the same columns
+        let rotors = RotorInputs {
+            alpha: est.alpha,
+            omega_sq,
+            lambda,
+            dlambda_dalpha: dlambda,
+        };
+        let (a, f_b, tau_b) = jerk_model(&self.geom, &est.r_wb, &self.inertia_inv, &rotors);
+        let b = jerk_drift(&self.geom, &est.r_wb, &est.omega_b, &f_b);
         let (acc_w, omega_dot_b) = match self.gains.acceleration_feedback {
             // (4.3) the simplified model: p_ddot = -g e3 + R F(alpha) Omega / m, omega_dot = J^-1 tau
             AccelerationFeedback::Model => (
@@ -125,28 +156,18 @@ impl Controller {
             AccelerationFeedback::Measured => (est.a_w, est.omega_dot_b),
         };
         let g = &self.gains;
-        let diag3 = |k: [f64; 3], v: Vec3| Vec3::new(k[0] * v.x, k[1] * v.y, k[2] * v.z);
-
-        // (4.11) p_dddot_r = p_dddot_d + K_p1 (p_ddot_d - p_ddot) + K_p2 (p_dot_d - p_dot) + K_p3 (p_d - p)
-        let e_p = reference.p - est.p_w;
-        let jerk_lin = reference.j
-            + diag3(g.k_p1, reference.a - acc_w)
-            + diag3(g.k_p2, reference.v - est.v_w)
-            + diag3(g.k_p3, e_p);
-
-        // (4.12)-(4.13) on SO(3); omega_d and its derivatives are mapped into the body frame.
-        let e_r = attitude_error(&est.r_wb, &reference.r);
-        let r_bd = est.r_wb.transpose() * reference.r;
-        let jerk_ang = r_bd * reference.omega_ddot
-            + diag3(g.k_w1, r_bd * reference.omega_dot - omega_dot_b)
-            + diag3(g.k_w2, r_bd * reference.omega - est.omega_b)
-            + diag3(g.k_w3, e_r);
-        let v = Vec6::new(jerk_lin.x, jerk_lin.y, jerk_lin.z, jerk_ang.x, jerk_ang.y, jerk_ang.z);
-
-        // (4.8) A(alpha, Omega) and b
-        let rotors = RotorInputs { alpha: est.alpha, omega_sq, lambda, dlambda_dalpha: dlambda };
-        let a = jerk_matrix(&self.geom, &est.r_wb, &self.inertia_inv, &rotors);
-        let b = jerk_drift(&self.geom, &est.r_wb, &est.omega_b, &f_b);
+        let jerk_lin =
+            position_jerk_reference(reference, &est.p_w, &est.v_w, &acc_w, &self.position_gains);
+        let jerk_ang = angular_jerk_reference(
+            reference,
+            &est.r_wb,
+            &est.omega_b,
+            &omega_dot_b,
+            &self.attitude_gains,
+        );
+        let v = Vec6::new(
+            jerk_lin.x, jerk_lin.y, jerk_lin.z, jerk_ang.x, jerk_ang.y, jerk_ang.z,
+        );
 
         // (4.14)-(4.19) z = -k_H [grad H; 0]
         let costs: [CostParams; N] = std::array::from_fn(|i| CostParams {
@@ -155,10 +176,9 @@ impl Controller {
             omega_min: self.omega_min_sq,
             omega_rest: omega_rest[i],
         });
-        let mut z = Vec12::zeros();
-        for i in 0..N {
-            z[i] = -g.k_h_step * costs[i].dh(omega_sq[i]);
-        }
+        let mut z = null_space_gradient(&costs, &omega_sq, g.k_h_step);
+        let mut a = a;
+        remove_broken_actuators(&mut a, &mut z, &self.health);
 
         // (4.9) [Omega_dot; omega_alpha] = A^+ (v - b) + (I - A^+ A) z, in normalised actuator units
         let (u, ok) = match solve_allocation(&a, &(v - b), &z, self.omega_scale, g.damping) {
@@ -171,8 +191,8 @@ impl Controller {
             omega_rest,
             lambda_model: lambda,
             cost: total_cost(&costs, &omega_sq),
-            position_error: e_p,
-            attitude_error: e_r,
+            position_error: reference.p - est.p_w,
+            attitude_error: attitude_error(&est.r_wb, &reference.r),
             allocation_ok: ok,
             jerk_reference: v,
         };
@@ -182,6 +202,22 @@ impl Controller {
             cmd.tilt_rate[i] = u[N + i];
         }
         cmd
+    }
+}
+
+/// Zeroes the columns of A (and the entries of z) that a broken actuator cannot act on: a failed
+/// rotor loses both its speed and its tilt column, a stuck servo its tilt column. The minimum-norm
+/// solution then gives those actuators exactly zero.
+fn remove_broken_actuators(a: &mut JerkMatrix, z: &mut Vec12, health: &ActuatorHealth) {
+    for i in 0..N {
+        if health.rotor_failed[i] {
+            a.column_mut(i).fill(0.0);
+            z[i] = 0.0;
+        }
+        if health.rotor_failed[i] || health.tilt_stuck[i] {
+            a.column_mut(N + i).fill(0.0);
+            z[N + i] = 0.0;
+        }
     }
 }
 

@@ -3,7 +3,8 @@
 //! It sees a [`crate::msg::StateEstimate`] and the nominal model, never the plant.
 
 mod controller;
+pub mod feedback;
 pub mod trajectory;
 
-pub use controller::{attitude_error, Controller, ControllerDiagnostics};
+pub use controller::{Controller, ControllerDiagnostics, attitude_error};
 pub use trajectory::{Pose, Segment, Trajectory};

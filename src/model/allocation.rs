@@ -4,7 +4,7 @@
 
 use nalgebra::{DMatrix, SMatrix, SVector};
 
-use super::{Geometry, Mat3, Rotors, Vec3, N};
+use super::{Geometry, Mat3, N, Rotors, Vec3};
 
 /// A(alpha, Omega), 6 x 2n: rows (p_dddot, omega_b_ddot), columns (Omega_dot, omega_alpha).
 pub type JerkMatrix = SMatrix<f64, 6, { 2 * N }>;
@@ -45,31 +45,62 @@ pub fn wrench_matrix(geom: &Geometry, alpha: &[f64], lambda: &[f64]) -> DMatrix<
 
 /// d/d alpha_i of wrench column i: force c_f (lambda' a + lambda a'), torque likewise plus the
 /// drag term k_i c_tau a'.
-fn wrench_column_dalpha(geom: &Geometry, i: usize, alpha: f64, lambda: f64, dlambda: f64) -> (Vec3, Vec3) {
-    let a = geom.rotor_axis_b(i, alpha);
-    let da = geom.rotor_axis_b_dalpha(i, alpha);
+fn wrench_column_and_dalpha(
+    geom: &Geometry,
+    i: usize,
+    alpha: f64,
+    lambda: f64,
+    dlambda: f64,
+) -> [Vec3; 4] {
+    let (a, da) = geom.rotor_axis_and_dalpha_b(i, alpha);
+    let o = &geom.rotor_pos_b[i];
+    let k = geom.spin[i] * geom.c_tau;
+    let f = a * (geom.c_f * lambda);
     let df = (a * dlambda + da * lambda) * geom.c_f;
-    let dt = geom.rotor_pos_b[i].cross(&df) + da * (geom.spin[i] * geom.c_tau);
-    (df, dt)
+    [f, o.cross(&f) + a * k, df, o.cross(&df) + da * k]
 }
 
 /// (4.8) A(alpha, Omega) = J_R [J_alpha(alpha), sum_i d j_i / d alpha_i Omega_i], with
 /// J_R = blockdiag(R_B^W / m, J^-1).
-pub fn jerk_matrix(geom: &Geometry, r_wb: &Mat3, inertia_inv: &Mat3, rotors: &RotorInputs) -> JerkMatrix {
+pub fn jerk_matrix(
+    geom: &Geometry,
+    r_wb: &Mat3,
+    inertia_inv: &Mat3,
+    rotors: &RotorInputs,
+) -> JerkMatrix {
+    jerk_model(geom, r_wb, inertia_inv, rotors).0
+}
+
+/// [`jerk_matrix`] together with the body wrench (f_b, tau_b) = A_alpha Omega (eq. 2.10), which
+/// the same wrench columns give for free.
+pub fn jerk_model(
+    geom: &Geometry,
+    r_wb: &Mat3,
+    inertia_inv: &Mat3,
+    rotors: &RotorInputs,
+) -> (JerkMatrix, Vec3, Vec3) {
     let mut a = JerkMatrix::zeros();
+    let (mut f_b, mut tau_b) = (Vec3::zeros(), Vec3::zeros());
     let r_over_m = r_wb / geom.mass_kg;
     for i in 0..N {
-        let (f, t) = geom.wrench_column(i, rotors.alpha[i], rotors.lambda[i]);
-        let (df, dt) =
-            wrench_column_dalpha(geom, i, rotors.alpha[i], rotors.lambda[i], rotors.dlambda_dalpha[i]);
+        let [f, t, df, dt] = wrench_column_and_dalpha(
+            geom,
+            i,
+            rotors.alpha[i],
+            rotors.lambda[i],
+            rotors.dlambda_dalpha[i],
+        );
+        let w = rotors.omega_sq[i];
+        f_b += f * w;
+        tau_b += t * w;
         a.fixed_view_mut::<3, 1>(0, i).copy_from(&(r_over_m * f));
         a.fixed_view_mut::<3, 1>(3, i).copy_from(&(inertia_inv * t));
         a.fixed_view_mut::<3, 1>(0, N + i)
-            .copy_from(&(r_over_m * df * rotors.omega_sq[i]));
+            .copy_from(&(r_over_m * df * w));
         a.fixed_view_mut::<3, 1>(3, N + i)
-            .copy_from(&(inertia_inv * dt * rotors.omega_sq[i]));
+            .copy_from(&(inertia_inv * dt * w));
     }
-    a
+    (a, f_b, tau_b)
 }
 
 /// (4.8) b = [R_dot F(alpha) Omega / m; 0], R_dot = R [omega_b]x. The thesis' simplified model
@@ -80,9 +111,11 @@ pub fn jerk_drift(geom: &Geometry, r_wb: &Mat3, omega_b: &Vec3, f_b: &Vec3) -> V
     Vec6::new(lin.x, lin.y, lin.z, 0.0, 0.0, 0.0)
 }
 
-/// A^+ = A^T (A A^T + damping I)^-1. With damping 0 this is the Moore-Penrose inverse of a
-/// full-row-rank A; a small damping keeps it bounded when A nears rank loss (Omega_i -> 0).
-pub fn pseudo_inverse(a: &JerkMatrix, damping: f64) -> Result<JerkPinv, AllocError> {
+/// Cholesky factor of A A^T + damping I, or an error when A has lost rank.
+fn damped_gram(
+    a: &JerkMatrix,
+    damping: f64,
+) -> Result<nalgebra::Cholesky<f64, nalgebra::U6>, AllocError> {
     let mut aat = a * a.transpose();
     for k in 0..6 {
         aat[(k, k)] += damping;
@@ -94,12 +127,18 @@ pub fn pseudo_inverse(a: &JerkMatrix, damping: f64) -> Result<JerkPinv, AllocErr
         lo = lo.min(l[(k, k)] * l[(k, k)]);
         hi = hi.max(l[(k, k)] * l[(k, k)]);
     }
-    if !(lo > 1e-14 * hi) {
-        return Err(AllocError::RankDeficient { min_pivot: lo });
+    if lo > 1e-14 * hi {
+        Ok(chol)
+    } else {
+        Err(AllocError::RankDeficient { min_pivot: lo })
     }
+}
+
+/// A^+ = A^T (A A^T + damping I)^-1. With damping 0 this is the Moore-Penrose inverse of a
+/// full-row-rank A; a small damping keeps it bounded when A nears rank loss (Omega_i -> 0).
+pub fn pseudo_inverse(a: &JerkMatrix, damping: f64) -> Result<JerkPinv, AllocError> {
     // A^+ = A^T X with (A A^T) X = I, solved as X^T = (A A^T)^-1 A (A A^T is symmetric).
-    let x = chol.solve(a);
-    Ok(x.transpose())
+    Ok(damped_gram(a, damping)?.solve(a).transpose())
 }
 
 /// (4.9) null-space term (I - A^+ A) z, without forming the 2n x 2n projector.
@@ -116,10 +155,17 @@ pub fn null_space_project(a: &JerkMatrix, a_pinv: &JerkPinv, z: &Vec12) -> Vec12
 /// (Omega_dot / omega_scale, omega_alpha) with omega_scale = Omega_rest, i.e. the weighted
 /// pseudo-inverse A^+_W = W^-1 A^T (A W^-1 A^T)^-1, W = diag(omega_scale^-2 I, I).
 /// A u = rhs still holds exactly and the null-space term still leaves the output unchanged.
-pub fn solve_allocation(a: &JerkMatrix, rhs: &Vec6, z: &Vec12, omega_scale: f64, damping: f64) -> Result<Vec12, AllocError> {
+pub fn solve_allocation(
+    a: &JerkMatrix,
+    rhs: &Vec6,
+    z: &Vec12,
+    omega_scale: f64,
+    damping: f64,
+) -> Result<Vec12, AllocError> {
     let (a_s, z_s) = normalise(a, z, omega_scale);
-    let a_pinv = pseudo_inverse(&a_s, damping)?;
-    let mut u = a_pinv * rhs + null_space_project(&a_s, &a_pinv, &z_s);
+    // A^+ rhs + (I - A^+ A) z = z + A^T (A A^T)^-1 (rhs - A z): one 6x6 solve, no 12x6 inverse.
+    let y = damped_gram(&a_s, damping)?.solve(&(rhs - a_s * z_s));
+    let mut u = z_s + a_s.transpose() * y;
     for i in 0..N {
         u[i] *= omega_scale;
     }
@@ -190,6 +236,22 @@ mod tests {
     }
 
     #[test]
+    fn jerk_model_wrench_equals_the_body_wrench() {
+        let g = thesis();
+        let inv = g.inertia.try_inverse().unwrap();
+        let r = *nalgebra::Rotation3::from_euler_angles(0.1, -0.2, 0.3).matrix();
+        let rotors = RotorInputs {
+            alpha: [0.1, -0.2, 0.3, 0.0, 0.05, -0.4],
+            omega_sq: [3000.0, 3100.0, 3200.0, 3300.0, 3400.0, 3500.0],
+            lambda: [1.0, 1.1, 1.0, 1.05, 1.0, 1.0],
+            dlambda_dalpha: [0.0; 6],
+        };
+        let (_, f, t) = jerk_model(&g, &r, &inv, &rotors);
+        let (f2, t2) = g.body_wrench(&rotors.omega_sq, &rotors.alpha, &rotors.lambda);
+        assert!((f - f2).norm() < 1e-12 && (t - t2).norm() < 1e-12);
+    }
+
+    #[test]
     fn jerk_matrix_tilt_block_is_the_derivative_of_the_wrench() {
         let g = thesis();
         let inv = g.inertia.try_inverse().unwrap();
@@ -217,6 +279,64 @@ mod tests {
                 assert!((a[(3 + k, 6 + i)] - dang[k]).abs() < 1e-6, "ang {i} {k}");
             }
         }
+    }
+
+    #[test]
+    fn solve_allocation_equals_the_explicit_pseudo_inverse_form() {
+        let g = thesis();
+        let inv = g.inertia.try_inverse().unwrap();
+        let r = *nalgebra::Rotation3::from_euler_angles(0.2, 0.1, -0.3).matrix();
+        let rotors = RotorInputs {
+            alpha: [0.3, -0.1, 0.2, 0.0, 0.1, -0.3],
+            omega_sq: [3000.0, 3500.0, 2800.0, 3300.0, 3100.0, 3600.0],
+            lambda: [1.0; 6],
+            dlambda_dalpha: [0.0; 6],
+        };
+        let a = jerk_matrix(&g, &r, &inv, &rotors);
+        let rhs = Vec6::new(0.3, -0.2, 1.0, 0.5, -0.4, 0.1);
+        let z = Vec12::from_fn(|i, _| (i as f64 - 5.0) * 7.0);
+        let u = solve_allocation(&a, &rhs, &z, 3270.0, 0.0).unwrap();
+        let (a_s, z_s) = normalise(&a, &z, 3270.0);
+        let p = pseudo_inverse(&a_s, 0.0).unwrap();
+        let mut explicit = p * rhs + null_space_project(&a_s, &p, &z_s);
+        for i in 0..N {
+            explicit[i] *= 3270.0;
+        }
+        assert!((u - explicit).norm() < 1e-9 * explicit.norm());
+        assert!((a * u - rhs).norm() < 1e-9);
+    }
+
+    #[test]
+    fn raw_units_make_vertical_jerk_by_tilting_normalised_units_by_spinning() {
+        // Why solve_allocation normalises: near level tilts, the raw minimum-norm solution of a
+        // 1 m/s^3 vertical jerk opens the tilts (cheap in rad/s) instead of raising Omega, with a
+        // tilt rate that grows as the tilts shrink; in normalised units Omega_dot does the work.
+        let g = thesis();
+        let inv = g.inertia.try_inverse().unwrap();
+        let rhs = Vec6::new(0.0, 0.0, 1.0, 0.0, 0.0, 0.0);
+        let tilt_rate = |alpha: f64, scale: f64| {
+            let rotors = RotorInputs {
+                alpha: [alpha, -alpha, alpha, -alpha, alpha, -alpha],
+                omega_sq: [3270.0; 6],
+                lambda: [1.0; 6],
+                dlambda_dalpha: [0.0; 6],
+            };
+            let a = jerk_matrix(&g, &Mat3::identity(), &inv, &rotors);
+            let u = solve_allocation(&a, &rhs, &Vec12::zeros(), scale, 0.0).unwrap();
+            u.rows(N, N).norm()
+        };
+        // raw: ~1/sin(alpha) growth (0.05 -> 0.005 rad gives ~10x)
+        let (raw_big, raw_small) = (tilt_rate(0.05, 1.0), tilt_rate(0.005, 1.0));
+        assert!(
+            raw_small > 5.0 * raw_big && raw_small > 1.0,
+            "raw tilt rates {raw_big} {raw_small}"
+        );
+        // normalised: tilts barely move
+        assert!(
+            tilt_rate(0.005, 3270.0) < 1e-3 * raw_small,
+            "{}",
+            tilt_rate(0.005, 3270.0)
+        );
     }
 
     #[test]

@@ -2,7 +2,7 @@
 
 use nalgebra::{Quaternion, UnitQuaternion};
 
-use crate::model::{Mat3, Rotors, Vec3, N};
+use crate::model::{Mat3, N, Rotors, Vec3};
 
 /// The full plant state.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -34,21 +34,31 @@ pub struct Derivative {
     pub alpha_dot: Rotors,
 }
 
+/// Mass properties of the rigid body.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RigidBody {
+    /// m, kg.
+    pub mass: f64,
+    /// g, m/s^2.
+    pub gravity: f64,
+    /// J in B, kg m^2, and its inverse.
+    pub inertia: Mat3,
+    pub inertia_inv: Mat3,
+}
+
 /// (2.3) m p_ddot = -m g e3 + R f_b; J omega_dot = -omega x J omega + tau_b; q_dot = q (0, omega)/2.
+/// Returns (v_dot, q_dot, omega_dot) for the body wrench (f_b, tau_b).
 pub fn rigid_body_derivative(
     s: &PlantState,
     r_wb: &Mat3,
     force_b: &Vec3,
     torque_b: &Vec3,
-    mass: f64,
-    gravity: f64,
-    inertia: &Mat3,
-    inertia_inv: &Mat3,
+    body: &RigidBody,
 ) -> (Vec3, Quaternion<f64>, Vec3) {
-    let v_dot = r_wb * force_b / mass - Vec3::new(0.0, 0.0, gravity);
+    let v_dot = r_wb * force_b / body.mass - Vec3::new(0.0, 0.0, body.gravity);
     let w = s.omega_b;
     let q_dot = s.q_wb.quaternion() * Quaternion::new(0.0, w.x, w.y, w.z) * 0.5;
-    let omega_dot = inertia_inv * (torque_b - w.cross(&(inertia * w)));
+    let omega_dot = body.inertia_inv * (torque_b - w.cross(&(body.inertia * w)));
     (v_dot, q_dot, omega_dot)
 }
 
@@ -69,13 +79,22 @@ pub fn advance(s: &PlantState, d: &Derivative, k: f64) -> PlantState {
 
 /// The RK4 combination (k1 + 2 k2 + 2 k3 + k4) / 6.
 pub fn rk4_combine(k: [&Derivative; 4]) -> Derivative {
-    let c = |f: &dyn Fn(&Derivative) -> Vec3| (f(k[0]) + f(k[1]) * 2.0 + f(k[2]) * 2.0 + f(k[3])) / 6.0;
+    let c =
+        |f: &dyn Fn(&Derivative) -> Vec3| (f(k[0]) + f(k[1]) * 2.0 + f(k[2]) * 2.0 + f(k[3])) / 6.0;
     let q_dot = (k[0].q_dot + k[1].q_dot * 2.0 + k[2].q_dot * 2.0 + k[3].q_dot) / 6.0;
     let mut omega_sq_dot = [0.0; N];
     let mut alpha_dot = [0.0; N];
     for i in 0..N {
-        omega_sq_dot[i] = (k[0].omega_sq_dot[i] + 2.0 * k[1].omega_sq_dot[i] + 2.0 * k[2].omega_sq_dot[i] + k[3].omega_sq_dot[i]) / 6.0;
-        alpha_dot[i] = (k[0].alpha_dot[i] + 2.0 * k[1].alpha_dot[i] + 2.0 * k[2].alpha_dot[i] + k[3].alpha_dot[i]) / 6.0;
+        omega_sq_dot[i] = (k[0].omega_sq_dot[i]
+            + 2.0 * k[1].omega_sq_dot[i]
+            + 2.0 * k[2].omega_sq_dot[i]
+            + k[3].omega_sq_dot[i])
+            / 6.0;
+        alpha_dot[i] = (k[0].alpha_dot[i]
+            + 2.0 * k[1].alpha_dot[i]
+            + 2.0 * k[2].alpha_dot[i]
+            + k[3].alpha_dot[i])
+            / 6.0;
     }
     Derivative {
         p_dot: c(&|d| d.p_dot),

@@ -7,19 +7,28 @@ use serde::Serialize;
 use toml::Table;
 
 use super::SimVehicle;
+use super::fault::ScheduledFault;
 use crate::config::reader::{Origins, Section};
-use crate::config::{read_world, Config, ConfigError, Setup, WorldConfig};
+use crate::config::{Config, ConfigError, Setup, WorldConfig, read_world};
 use crate::control::Pose;
 use crate::log::FlightLogWriter;
-use crate::model::{Vec3, N};
+use crate::model::{N, Vec3};
 use crate::time::SimTime;
-use crate::world::World;
 
 /// The three thesis flights, embedded so that `tiltsim scenario all` needs no files.
 pub const BUILTIN_MISSIONS: [(&str, &str); 3] = [
-    ("mission/flight1.toml", include_str!("../../mission/flight1.toml")),
-    ("mission/flight2.toml", include_str!("../../mission/flight2.toml")),
-    ("mission/flight3.toml", include_str!("../../mission/flight3.toml")),
+    (
+        "mission/flight1.toml",
+        include_str!("../../mission/flight1.toml"),
+    ),
+    (
+        "mission/flight2.toml",
+        include_str!("../../mission/flight2.toml"),
+    ),
+    (
+        "mission/flight3.toml",
+        include_str!("../../mission/flight3.toml"),
+    ),
 ];
 
 /// Goal tolerance for `reached_goal`: position (m) and speed (m/s) at the end of the run.
@@ -51,13 +60,17 @@ impl Mission {
 
     /// Parses a mission file; all problems are reported at once, naming `file`.
     pub fn parse(file: &str, text: &str) -> Result<Mission, ConfigError> {
-        let doc: Table = text.parse().map_err(|e: toml::de::Error| ConfigError::Syntax {
-            file: file.to_string(),
-            message: e.to_string(),
-        })?;
+        let doc: Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| ConfigError::Syntax {
+                file: file.to_string(),
+                message: e.to_string(),
+            })?;
         let origins = Origins::new(file);
         let mut issues = Vec::new();
-        let world = doc.contains_key("world").then(|| read_world(&doc, &origins, &mut issues));
+        let world = doc
+            .contains_key("world")
+            .then(|| read_world(&doc, &origins, &mut issues));
         let mut s = Section::root(&doc, "mission", &origins, &mut issues);
         let name = s.string("name");
         let description = s.string("description");
@@ -75,7 +88,10 @@ impl Mission {
             waypoints.push((Pose::level(Vec3::from(p), yaw), duration));
         }
         if waypoints.is_empty() {
-            s.problem("waypoint", "a mission needs at least one [[mission.waypoint]]");
+            s.problem(
+                "waypoint",
+                "a mission needs at least one [[mission.waypoint]]",
+            );
         }
         s.finish();
         for key in doc.keys() {
@@ -103,13 +119,41 @@ impl Mission {
 
     pub fn load(path: &Path) -> Result<Mission, ConfigError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io { file: file.clone(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+            file: file.clone(),
+            source,
+        })?;
         Mission::parse(&file, &text)
+    }
+
+    /// A builtin flight by name (`flight1`..`flight3`), `all` of them, or a mission file path.
+    pub fn select(name: &str) -> Result<Vec<Mission>, ConfigError> {
+        let builtin = Mission::builtin()?;
+        if name == "all" {
+            return Ok(builtin);
+        }
+        if let Some(m) = builtin.iter().find(|m| m.name == name) {
+            return Ok(vec![m.clone()]);
+        }
+        let path = Path::new(name);
+        if path.exists() {
+            return Ok(vec![Mission::load(path)?]);
+        }
+        Err(ConfigError::Invalid(vec![crate::config::ConfigIssue {
+            file: name.to_string(),
+            key: "flight".into(),
+            reason: format!(
+                "unknown flight \"{name}\": expected flight1, flight2, flight3, all or a mission file"
+            ),
+        }]))
     }
 
     /// The embedded thesis flights.
     pub fn builtin() -> Result<Vec<Mission>, ConfigError> {
-        BUILTIN_MISSIONS.iter().map(|(f, t)| Mission::parse(f, t)).collect()
+        BUILTIN_MISSIONS
+            .iter()
+            .map(|(f, t)| Mission::parse(f, t))
+            .collect()
     }
 }
 
@@ -124,7 +168,7 @@ pub struct Sample {
     pub omega_sq: [f64; N],
     pub alpha: [f64; N],
     pub energy_j: f64,
-    /// The CoM is above a surface footprint.
+    /// At least one rotor is within a surface's influence.
     pub over_surface: bool,
 }
 
@@ -147,6 +191,7 @@ pub struct RunSummary {
     /// The smallest Omega_i seen, (rad/s)^2.
     pub min_omega_sq: f64,
     pub max_abs_alpha_rad: f64,
+    /// Time during which at least one rotor is within a surface's influence, s.
     pub time_over_surface_s: f64,
     pub final_position_m: [f64; 3],
     pub reached_goal: bool,
@@ -162,12 +207,32 @@ pub struct RunResult {
 
 /// Angle of the rotation between `r` and `r_d`, rad.
 pub fn rotation_angle(r: &crate::model::Mat3, r_d: &crate::model::Mat3) -> f64 {
-    (((r_d.transpose() * r).trace() - 1.0) / 2.0).clamp(-1.0, 1.0).acos()
+    (((r_d.transpose() * r).trace() - 1.0) / 2.0)
+        .clamp(-1.0, 1.0)
+        .acos()
 }
 
 /// Flies `mission` with `config` in `setup` as fast as possible. Writes a flight log to `log`
 /// when given. Deterministic: the same inputs give the same bytes.
-pub fn fly(config: &Config, mission: &Mission, setup: Setup, log: Option<&mut dyn Write>) -> Result<RunResult, Box<dyn std::error::Error + Send + Sync>> {
+pub fn fly(
+    config: &Config,
+    mission: &Mission,
+    setup: Setup,
+    log: Option<&mut dyn Write>,
+) -> Result<RunResult, Box<dyn std::error::Error + Send + Sync>> {
+    fly_with_faults(config, mission, setup, &[], log)
+}
+
+/// [`fly`] with actuator faults injected at their times.
+pub fn fly_with_faults(
+    config: &Config,
+    mission: &Mission,
+    setup: Setup,
+    faults: &[ScheduledFault],
+    log: Option<&mut dyn Write>,
+) -> Result<RunResult, Box<dyn std::error::Error + Send + Sync>> {
+    let mut pending: Vec<ScheduledFault> = faults.to_vec();
+    pending.sort_by_key(|f| std::cmp::Reverse(f.at));
     let mut config = config.clone();
     config.controller.setup = setup;
     if let Some(w) = &mission.world {
@@ -175,16 +240,30 @@ pub fn fly(config: &Config, mission: &Mission, setup: Setup, log: Option<&mut dy
     }
     let mut vehicle = SimVehicle::hovering(&config, mission.start)?;
     let t0 = mission.hover_before_s;
-    vehicle.set_trajectory(crate::control::Trajectory::through(t0, mission.start, &mission.waypoints));
-    let world = World::from_config(&config.world);
+    vehicle.set_trajectory(crate::control::Trajectory::through(
+        t0,
+        mission.start,
+        &mission.waypoints,
+    ))?;
     let log_every = config.sim.physics_rate_hz / config.sim.log_rate_hz;
     let dt_log = 1.0 / config.sim.log_rate_hz as f64;
     let mut writer = match log {
         Some(out) => Some(FlightLogWriter::new(
             out,
             &[
-                ("source", format!("tiltsim {} scenario {}/{}", env!("CARGO_PKG_VERSION"), mission.name, setup)),
-                ("vehicle", "config/vehicle.toml (embedded defaults unless overridden)".to_string()),
+                (
+                    "source",
+                    format!(
+                        "tiltsim {} scenario {}/{}",
+                        env!("CARGO_PKG_VERSION"),
+                        mission.name,
+                        setup
+                    ),
+                ),
+                (
+                    "vehicle",
+                    "config/vehicle.toml (embedded defaults unless overridden)".to_string(),
+                ),
                 ("seed", config.sim.seed.to_string()),
             ],
         )?),
@@ -207,7 +286,7 @@ pub fn fly(config: &Config, mission: &Mission, setup: Setup, log: Option<&mut dy
             let omega_sq = tel.rotor_speed_rad_s.map(|w| w * w);
             min_w = omega_sq.iter().copied().fold(min_w, f64::min);
             max_alpha = tel.alpha.iter().map(|a| a.abs()).fold(max_alpha, f64::max);
-            let over_surface = world.surfaces.iter().any(|s| s.contains_xy(tel.p_w.x, tel.p_w.y));
+            let over_surface = tel.rotor_surface.iter().any(Option::is_some);
             if over_surface {
                 over += dt_log;
             }
@@ -228,6 +307,11 @@ pub fn fly(config: &Config, mission: &Mission, setup: Setup, log: Option<&mut dy
         }
         if vehicle.time() >= end || vehicle.phase() == super::Phase::Fault {
             break;
+        }
+        while pending.last().is_some_and(|f| f.at <= vehicle.time()) {
+            if let Some(f) = pending.pop() {
+                vehicle.inject_fault(f.fault);
+            }
         }
         vehicle.step();
         tick += 1;

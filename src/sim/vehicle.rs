@@ -3,10 +3,11 @@
 use nalgebra::UnitQuaternion;
 
 use super::Telemetry;
+use super::fault::Fault;
 use crate::config::Config;
 use crate::control::{Controller, Pose, Trajectory};
-use crate::model::energy::{total_power, EnergyMeter};
-use crate::model::{Vec3, N};
+use crate::model::energy::{EnergyMeter, total_power};
+use crate::model::{N, Vec3};
 use crate::msg::{ActuatorCommand, Reference};
 use crate::physics::{Plant, PlantState};
 use crate::time::SimTime;
@@ -36,8 +37,12 @@ pub enum Phase {
 
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
-    #[error("this simulator flies hexarotors: vehicle.rotor_count must be {N}, got {0} (the identify tool accepts any n)")]
+    #[error(
+        "this simulator flies hexarotors: vehicle.rotor_count must be {N}, got {0} (the identify tool accepts any n)"
+    )]
     RotorCount(usize),
+    #[error("trajectory rejected: {0}")]
+    InvalidTrajectory(&'static str),
 }
 
 /// A vehicle in its world, advanced one physics tick at a time.
@@ -67,9 +72,17 @@ impl SimVehicle {
         }
         let world = World::from_config(&config.world);
         let setup = config.controller.setup;
-        let plant = Plant::new(&config.vehicle, world.clone(), setup.plant_has_proximity(), initial);
+        let plant = Plant::new(
+            &config.vehicle,
+            world.clone(),
+            setup.plant_has_proximity(),
+            initial,
+        );
         let controller = Controller::new(&config.vehicle, &config.controller, world);
-        let pose = Pose { p: initial.p_w, r: *initial.q_wb.to_rotation_matrix().matrix() };
+        let pose = Pose {
+            p: initial.p_w,
+            r: *initial.q_wb.to_rotation_matrix().matrix(),
+        };
         let dt_ns = config.sim.dt_ns();
         Ok(SimVehicle {
             control_every: (config.sim.physics_rate_hz / config.sim.control_rate_hz.max(1)).max(1),
@@ -102,6 +115,12 @@ impl SimVehicle {
             alpha: [0.0; N],
             landed: false,
         };
+        Self::build(config, initial, Phase::Flying)
+    }
+
+    /// A vehicle in an arbitrary initial plant state with the controller engaged (for tests and
+    /// studies of off-nominal starts, e.g. a rotor near standstill).
+    pub fn flying_from(config: &Config, initial: PlantState) -> Result<SimVehicle, SimError> {
         Self::build(config, initial, Phase::Flying)
     }
 
@@ -149,10 +168,13 @@ impl SimVehicle {
         &self.plant.world
     }
 
-    /// Replaces the trajectory. Times are sim time in seconds.
-    pub fn set_trajectory(&mut self, trajectory: Trajectory) {
+    /// Replaces the trajectory (times are sim time in seconds). A trajectory with a non-finite
+    /// pose or time, or a negative duration, is refused and the current one kept.
+    pub fn set_trajectory(&mut self, trajectory: Trajectory) -> Result<(), SimError> {
+        trajectory.validate().map_err(SimError::InvalidTrajectory)?;
         self.trajectory = trajectory;
         self.external_reference = None;
+        Ok(())
     }
 
     /// Tracks `reference` from the next control tick on, until the next call or
@@ -167,21 +189,51 @@ impl SimVehicle {
         let dt = self.dt_ns as f64 * 1e-9 * self.control_every as f64;
         let s = &self.plant.state;
         (
-            std::array::from_fn(|i| (s.omega_sq[i] + self.cmd.omega_sq_rate[i] * dt).max(0.0).sqrt()),
+            std::array::from_fn(|i| {
+                (s.omega_sq[i] + self.cmd.omega_sq_rate[i] * dt)
+                    .max(0.0)
+                    .sqrt()
+            }),
             std::array::from_fn(|i| s.alpha[i] + self.cmd.tilt_rate[i] * dt),
         )
+    }
+
+    /// Breaks an actuator now. The plant obeys at once; the controller is told at once too, as
+    /// the ESC or servo telemetry of a real vehicle would report it.
+    pub fn inject_fault(&mut self, fault: Fault) {
+        let mut health = self.plant.health;
+        match fault {
+            Fault::RotorFailure { rotor } => health.rotor_failed[rotor] = true,
+            Fault::TiltStuck { rotor, angle_rad } => {
+                health.tilt_stuck[rotor] = true;
+                if let Some(a) = angle_rad {
+                    let l = &self.plant.limits;
+                    self.plant.state.alpha[rotor] = a.clamp(l.tilt_min, l.tilt_max);
+                }
+            }
+        }
+        tracing::warn!(t = %self.time, %fault, "actuator fault injected");
+        self.plant.health = health;
+        self.controller.set_actuator_health(health);
     }
 
     /// The current pose of the vehicle (truth).
     pub fn pose(&self) -> Pose {
         let s = &self.plant.state;
-        Pose { p: s.p_w, r: *s.q_wb.to_rotation_matrix().matrix() }
+        Pose {
+            p: s.p_w,
+            r: *s.q_wb.to_rotation_matrix().matrix(),
+        }
     }
 
     /// Arms: the rotors spin at idle; the controller engages when the reference climbs.
     pub fn arm(&mut self) {
         if self.phase == Phase::Disarmed {
-            self.phase = if self.plant.state.landed { Phase::Idle } else { Phase::Flying };
+            self.phase = if self.plant.state.landed {
+                Phase::Idle
+            } else {
+                Phase::Flying
+            };
         }
     }
 
@@ -231,6 +283,18 @@ impl SimVehicle {
             Phase::Flying => {
                 let est = self.plant.estimate();
                 self.cmd = self.controller.step(&est, &self.reference);
+                let finite = self
+                    .cmd
+                    .omega_sq_rate
+                    .iter()
+                    .chain(&self.cmd.tilt_rate)
+                    .all(|x| x.is_finite());
+                if !finite {
+                    tracing::error!(t = %self.time, "controller output is not finite; stopping the rotors");
+                    self.phase = Phase::Fault;
+                    self.cmd = self.open_loop_towards(0.0, 0.05);
+                    return;
+                }
                 if est.landed && !self.reference_climbs() {
                     let since = *self.ground_since.get_or_insert(self.time);
                     if self.time.saturating_sub(since).as_secs_f64() >= SETTLE_ON_GROUND_S {
@@ -249,22 +313,35 @@ impl SimVehicle {
         if self.tick % self.control_every == 0 {
             self.control();
         }
-        let before = self.plant.state.omega_sq;
+        let before = self.plant.state;
         let dt = self.dt_ns as f64 * 1e-9;
         self.plant.step(&self.cmd, dt);
-        self.energy.add_step(self.plant.geom.c_tau, &before, &self.plant.state.omega_sq, dt);
         self.tick += 1;
         self.time = self.time + self.dt_ns;
-        if !self.state_is_finite() {
+        if self.state_is_finite() {
+            let after = &self.plant.state.omega_sq;
+            self.energy
+                .add_step(self.plant.geom.c_tau, &before.omega_sq, after, dt);
+        } else {
+            // Never let NaN reach telemetry or logs: keep the last finite state and stop.
+            tracing::error!(t = %self.time, "plant state became non-finite; stopping");
+            self.plant.reset_state(before);
             self.phase = Phase::Fault;
         }
     }
 
     fn state_is_finite(&self) -> bool {
         let s = &self.plant.state;
-        s.p_w.iter().chain(s.v_w.iter()).chain(s.omega_b.iter()).all(|x| x.is_finite())
+        s.p_w
+            .iter()
+            .chain(s.v_w.iter())
+            .chain(s.omega_b.iter())
+            .all(|x| x.is_finite())
             && s.q_wb.coords.iter().all(|x| x.is_finite())
-            && s.omega_sq.iter().chain(s.alpha.iter()).all(|x| x.is_finite())
+            && s.omega_sq
+                .iter()
+                .chain(s.alpha.iter())
+                .all(|x| x.is_finite())
     }
 
     /// Steps until sim time reaches `t`.
@@ -278,12 +355,9 @@ impl SimVehicle {
         let s = &self.plant.state;
         let d = &self.plant.last_derivative;
         let env = &self.plant.env;
-        let mut rotor_surface = [None; N];
-        for i in 0..N {
-            if env.lambda[i] > 1.0 {
-                rotor_surface[i] = env.below[i].surface;
-            }
-        }
+        let cutoff = self.plant.law.cutoff_height_m;
+        let rotor_surface =
+            std::array::from_fn(|i| env.below[i].surface.filter(|_| env.height[i] < cutoff));
         Telemetry {
             time: self.time,
             phase: self.phase,

@@ -132,11 +132,16 @@ fn parse_setups(names: &[String]) -> Result<Vec<Setup>, String> {
         .collect()
 }
 
-fn run_sitl(mut config: Config, args: RunArgs) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+fn run_sitl(
+    mut config: Config,
+    args: RunArgs,
+) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
     config.link = config.link.for_instance(args.instance);
     let out_dir = (!args.no_log).then(|| {
         args.out.clone().unwrap_or_else(|| {
-            let stamp = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+            let stamp = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_secs());
             PathBuf::from(&config.link.out_dir).join(format!("{stamp}-{}", args.instance))
         })
     });
@@ -148,12 +153,22 @@ fn run_sitl(mut config: Config, args: RunArgs) -> Result<(), Box<dyn std::error:
         duration_s: args.duration,
     })?;
     let addrs: Vec<String> = sitl.local_addrs.iter().map(|a| a.to_string()).collect();
-    eprintln!("tiltsim SITL running at {}x real time; links bound on {}; Ctrl-C to stop", args.speed, addrs.join(", "));
+    eprintln!(
+        "tiltsim SITL running at {}x real time; links bound on {}; Ctrl-C to stop",
+        args.speed,
+        addrs.join(", ")
+    );
     wait_for_stop(&sitl)?;
     if let Some(stats) = sitl.stop() {
         eprintln!(
             "sim {:.1} s in {:.1} s wall: {:.2}x real time, headroom {:.0}x; {} datagrams in, {} out; bad input {:?}",
-            stats.sim_time_s, stats.wall_time_s, stats.speed(), stats.headroom(), stats.datagrams_in, stats.datagrams_out, stats.bad_input
+            stats.sim_time_s,
+            stats.wall_time_s,
+            stats.speed(),
+            stats.headroom(),
+            stats.datagrams_in,
+            stats.datagrams_out,
+            stats.bad_input
         );
     }
     if let Some(dir) = out_dir {
@@ -164,7 +179,9 @@ fn run_sitl(mut config: Config, args: RunArgs) -> Result<(), Box<dyn std::error:
 
 /// Returns on Ctrl-C, SIGTERM or when the run reached its duration.
 fn wait_for_stop(sitl: &tiltsim::link::Sitl) -> std::io::Result<()> {
-    let rt = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()?;
     rt.block_on(async {
         let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())?;
         let mut tick = tokio::time::interval(std::time::Duration::from_millis(100));

@@ -35,7 +35,12 @@ fn waypoint(seq: u16, north: f64, east: f64, alt: f32) -> MISSION_ITEM_INT_DATA 
 }
 
 fn upload(g: &mut Gcs, items: &[MISSION_ITEM_INT_DATA]) -> MavMissionResult {
-    g.send(&MavMessage::MISSION_COUNT(MISSION_COUNT_DATA { count: items.len() as u16, target_system: 1, target_component: 1, ..Default::default() }));
+    g.send(&MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+        count: items.len() as u16,
+        target_system: 1,
+        target_component: 1,
+        ..Default::default()
+    }));
     loop {
         let next = g
             .wait(5.0, |m| match m {
@@ -52,7 +57,13 @@ fn upload(g: &mut Gcs, items: &[MISSION_ITEM_INT_DATA]) -> MavMissionResult {
 }
 
 fn download(g: &mut Gcs) -> Vec<MISSION_ITEM_INT_DATA> {
-    g.send(&MavMessage::MISSION_REQUEST_LIST(MISSION_REQUEST_LIST_DATA { target_system: 1, target_component: 1, ..Default::default() }));
+    g.send(&MavMessage::MISSION_REQUEST_LIST(
+        MISSION_REQUEST_LIST_DATA {
+            target_system: 1,
+            target_component: 1,
+            ..Default::default()
+        },
+    ));
     let n = g
         .wait(5.0, |m| match m {
             MavMessage::MISSION_COUNT(c) => Some(c.count),
@@ -61,7 +72,12 @@ fn download(g: &mut Gcs) -> Vec<MISSION_ITEM_INT_DATA> {
         .expect("count");
     let mut items = Vec::new();
     for seq in 0..n {
-        g.send(&MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA { seq, target_system: 1, target_component: 1, ..Default::default() }));
+        g.send(&MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+            seq,
+            target_system: 1,
+            target_component: 1,
+            ..Default::default()
+        }));
         items.push(
             g.wait(5.0, |m| match m {
                 MavMessage::MISSION_ITEM_INT(i) if i.seq == seq => Some(i.clone()),
@@ -70,7 +86,11 @@ fn download(g: &mut Gcs) -> Vec<MISSION_ITEM_INT_DATA> {
             .expect("item"),
         );
     }
-    g.send(&MavMessage::MISSION_ACK(MISSION_ACK_DATA { target_system: 1, target_component: 1, ..Default::default() }));
+    g.send(&MavMessage::MISSION_ACK(MISSION_ACK_DATA {
+        target_system: 1,
+        target_component: 1,
+        ..Default::default()
+    }));
     items
 }
 
@@ -84,7 +104,11 @@ fn north_east_m(p: &GLOBAL_POSITION_INT_DATA) -> (f64, f64) {
 fn mission_upload_fly_reached_land_disarm_and_download_round_trip() {
     let mut g = Gcs::start(15.0, None);
     g.heartbeat();
-    let mut items = vec![waypoint(0, 3.0, 0.0, 2.0), waypoint(1, 3.0, 3.0, 2.5), waypoint(2, 0.0, 3.0, 2.0)];
+    let mut items = vec![
+        waypoint(0, 3.0, 0.0, 2.0),
+        waypoint(1, 3.0, 3.0, 2.5),
+        waypoint(2, 0.0, 3.0, 2.0),
+    ];
     items.push(MISSION_ITEM_INT_DATA {
         seq: 3,
         command: MavCmd::MAV_CMD_NAV_LAND,
@@ -94,15 +118,30 @@ fn mission_upload_fly_reached_land_disarm_and_download_round_trip() {
         target_component: 1,
         ..Default::default()
     });
-    assert_eq!(upload(&mut g, &items), MavMissionResult::MAV_MISSION_ACCEPTED);
+    assert_eq!(
+        upload(&mut g, &items),
+        MavMissionResult::MAV_MISSION_ACCEPTED
+    );
     let back = download(&mut g);
     assert_eq!(back.len(), items.len());
     for (a, b) in items.iter().zip(&back) {
-        assert_eq!((a.seq, a.command, a.frame, a.x, a.y, a.z, a.param1, a.param2), (b.seq, b.command, b.frame, b.x, b.y, b.z, b.param1, b.param2));
+        assert_eq!(
+            (a.seq, a.command, a.frame, a.x, a.y, a.z, a.param1, a.param2),
+            (b.seq, b.command, b.frame, b.x, b.y, b.z, b.param1, b.param2)
+        );
     }
-    assert_eq!(g.command(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), MavResult::MAV_RESULT_ACCEPTED);
+    assert_eq!(
+        g.command(
+            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+            [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        ),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
     // pymavlink's set_mode_auto(): MISSION_START; the vehicle takes off by itself
-    assert_eq!(g.command(MavCmd::MAV_CMD_MISSION_START, [0.0; 7]), MavResult::MAV_RESULT_ACCEPTED);
+    assert_eq!(
+        g.command(MavCmd::MAV_CMD_MISSION_START, [0.0; 7]),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
     assert!(g.wait_mode(5.0, MISSION));
     let mut reached = Vec::new();
     let mut max_energy = 0.0f32;
@@ -111,8 +150,14 @@ fn mission_upload_fly_reached_land_disarm_and_download_round_trip() {
         match m {
             MavMessage::MISSION_ITEM_REACHED(r) => reached.push(r.seq),
             MavMessage::GLOBAL_POSITION_INT(p) => positions.push(p.clone()),
-            MavMessage::NAMED_VALUE_FLOAT(n) if n.name.to_str().ok() == Some("energy_j") => max_energy = max_energy.max(n.value),
-            MavMessage::MISSION_CURRENT(c) if c.mission_state == MissionState::MISSION_STATE_COMPLETE => return Some(()),
+            MavMessage::NAMED_VALUE_FLOAT(n) if n.name.to_str().ok() == Some("energy_j") => {
+                max_energy = max_energy.max(n.value)
+            }
+            MavMessage::MISSION_CURRENT(c)
+                if c.mission_state == MissionState::MISSION_STATE_COMPLETE =>
+            {
+                return Some(());
+            }
             _ => {}
         }
         None
@@ -121,12 +166,18 @@ fn mission_upload_fly_reached_land_disarm_and_download_round_trip() {
     assert_eq!(reached, vec![0, 1, 2, 3]);
     // every waypoint was passed within 0.3 m at its altitude
     for wp in &items[..3] {
-        let (n, e) = ((wp.x as f64 * 1e-7 - HOME_LAT) * M_PER_DEG, (wp.y as f64 * 1e-7 - HOME_LON) * M_PER_DEG * HOME_LAT.to_radians().cos());
+        let (n, e) = (
+            (wp.x as f64 * 1e-7 - HOME_LAT) * M_PER_DEG,
+            (wp.y as f64 * 1e-7 - HOME_LON) * M_PER_DEG * HOME_LAT.to_radians().cos(),
+        );
         let best = positions
             .iter()
             .map(|p| {
                 let (pn, pe) = north_east_m(p);
-                ((pn - n).powi(2) + (pe - e).powi(2) + ((p.relative_alt as f64 / 1000.0) - wp.z as f64).powi(2)).sqrt()
+                ((pn - n).powi(2)
+                    + (pe - e).powi(2)
+                    + ((p.relative_alt as f64 / 1000.0) - wp.z as f64).powi(2))
+                .sqrt()
             })
             .fold(f64::INFINITY, f64::min);
         assert!(best < 0.3, "waypoint {} missed by {best} m", wp.seq);
@@ -134,7 +185,11 @@ fn mission_upload_fly_reached_land_disarm_and_download_round_trip() {
     assert!(max_energy > 1.0, "energy grows in flight: {max_energy} J");
     assert!(g.wait_disarmed(30.0), "auto-disarm after the land item");
     let p = g.wait_position(5.0, |_| true).unwrap();
-    assert!(p.relative_alt.abs() < 60, "on the ground: {}", p.relative_alt);
+    assert!(
+        p.relative_alt.abs() < 60,
+        "on the ground: {}",
+        p.relative_alt
+    );
     let landed = g.wait(5.0, |m| match m {
         MavMessage::EXTENDED_SYS_STATE(s) => Some(s.landed_state),
         _ => None,
@@ -165,12 +220,26 @@ fn rtl_climbs_returns_lands_and_disarms() {
         _ => None,
     });
     assert_eq!(ack, Some(MavResult::MAV_RESULT_ACCEPTED));
-    assert!(g.wait_position(30.0, |p| (north_east_m(p).0 - 4.0).abs() < 0.05).is_some(), "reposition reached");
-    assert_eq!(g.command(MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH, [0.0; 7]), MavResult::MAV_RESULT_ACCEPTED);
+    assert!(
+        g.wait_position(30.0, |p| (north_east_m(p).0 - 4.0).abs() < 0.05)
+            .is_some(),
+        "reposition reached"
+    );
+    assert_eq!(
+        g.command(MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH, [0.0; 7]),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
     assert!(g.wait_mode(5.0, RTL));
-    let top = g.wait_position(40.0, |p| p.relative_alt > 4_950).expect("climbs to RTL_RETURN_ALT = 5 m");
+    let top = g
+        .wait_position(40.0, |p| p.relative_alt > 4_950)
+        .expect("climbs to RTL_RETURN_ALT = 5 m");
     assert!(north_east_m(&top).0 > 3.9, "climbs before returning");
-    assert!(g.wait_position(60.0, |p| north_east_m(p).0.abs() < 0.05 && p.relative_alt < 100).is_some(), "back home on the ground");
+    assert!(
+        g.wait_position(60.0, |p| north_east_m(p).0.abs() < 0.05
+            && p.relative_alt < 100)
+            .is_some(),
+        "back home on the ground"
+    );
     assert!(g.wait_disarmed(30.0));
 }
 
@@ -198,7 +267,11 @@ fn offboard_holds_position_while_rolled_10_degrees() {
         type_mask: AttitudeTargetTypemask::from_bits_retain(0x07),
         ..Default::default()
     });
-    assert_eq!(g.set_mode(6, 0), MavResult::MAV_RESULT_TEMPORARILY_REJECTED, "no setpoint yet");
+    assert_eq!(
+        g.set_mode(6, 0),
+        MavResult::MAV_RESULT_TEMPORARILY_REJECTED,
+        "no setpoint yet"
+    );
     g.send(&position);
     assert_eq!(g.set_mode(6, 0), MavResult::MAV_RESULT_ACCEPTED);
     let stream = |g: &mut Gcs, msgs: &[&MavMessage], wall_s: f64| {
@@ -230,10 +303,17 @@ fn offboard_holds_position_while_rolled_10_degrees() {
     }
     assert!(att.len() > 10 && !pos.is_empty());
     for r in &att {
-        assert!((r.to_degrees() - 10.0).abs() < 0.5, "roll {} deg", r.to_degrees());
+        assert!(
+            (r.to_degrees() - 10.0).abs() < 0.5,
+            "roll {} deg",
+            r.to_degrees()
+        );
     }
     for (x, y, z) in &pos {
-        assert!((x - 1.0).abs() < 0.03 && (y - 1.0).abs() < 0.03 && (z + 2.1).abs() < 0.03, "position held while rolled: {x} {y} {z}");
+        assert!(
+            (x - 1.0).abs() < 0.03 && (y - 1.0).abs() < 0.03 && (z + 2.1).abs() < 0.03,
+            "position held while rolled: {x} {y} {z}"
+        );
     }
     // setpoints stop: HOLD after COM_OF_LOSS_T
     assert!(g.wait_mode(5.0, HOLD), "falls back to HOLD");
@@ -244,7 +324,13 @@ fn mission_file_loaded_at_start_flies_the_thesis_flight_over_the_table() {
     let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("mission/flight1.plan");
     let mut g = Gcs::start(20.0, Some(path));
     g.heartbeat();
-    assert_eq!(g.command(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), MavResult::MAV_RESULT_ACCEPTED);
+    assert_eq!(
+        g.command(
+            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+            [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        ),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
     assert_eq!(g.set_mode(4, 4), MavResult::MAV_RESULT_ACCEPTED);
     let mut entered = None;
     let mut min_lambda_seen = 0.0f32;
@@ -256,13 +342,22 @@ fn mission_file_loaded_at_start_flies_the_thesis_flight_over_the_table() {
                     entered = Some(s);
                 }
             }
-            MavMessage::NAMED_VALUE_FLOAT(n) if n.name.to_str().ok() == Some("lambda_max") => min_lambda_seen = min_lambda_seen.max(n.value),
-            MavMessage::MISSION_CURRENT(c) if c.mission_state == MissionState::MISSION_STATE_COMPLETE => return Some(()),
+            MavMessage::NAMED_VALUE_FLOAT(n) if n.name.to_str().ok() == Some("lambda_max") => {
+                min_lambda_seen = min_lambda_seen.max(n.value)
+            }
+            MavMessage::MISSION_CURRENT(c)
+                if c.mission_state == MissionState::MISSION_STATE_COMPLETE =>
+            {
+                return Some(());
+            }
             _ => {}
         }
         None
     });
     assert!(done.is_some(), "flight 1 completes");
     assert!(entered.is_some(), "the table's influence is announced");
-    assert!(min_lambda_seen > 1.05, "rotors at r above the table feel the proximity effect: lambda_max {min_lambda_seen}");
+    assert!(
+        min_lambda_seen > 1.05,
+        "rotors at r above the table feel the proximity effect: lambda_max {min_lambda_seen}"
+    );
 }

@@ -9,19 +9,66 @@ use tiltsim::sim::sweep::Sweep;
 /// Lines that look like the real files, with random keys, values and sections.
 fn tomlish() -> impl Strategy<Value = String> {
     let key = prop::sample::select(vec![
-        "mass_kg", "rotor_count", "spin_directions", "k_p1", "setup", "physics_rate_hz", "center_m", "size_m", "name",
-        "flights", "seeds", "values", "key", "start_m", "duration_s", "tilt_min_rad", "k1", "bogus",
+        "mass_kg",
+        "rotor_count",
+        "spin_directions",
+        "k_p1",
+        "setup",
+        "physics_rate_hz",
+        "center_m",
+        "size_m",
+        "name",
+        "flights",
+        "seeds",
+        "values",
+        "key",
+        "start_m",
+        "duration_s",
+        "tilt_min_rad",
+        "k1",
+        "bogus",
     ]);
     let value = prop::sample::select(vec![
-        "0", "-1", "1e308", "-1e308", "nan", "inf", "6", "2.0", "\"x\"", "[1, 2]", "[]", "[1, -1, 1, -1, 1, -1]",
-        "true", "{ a = 1 }", "[[1]]", "\"extended-control\"", "1000", "7", "[0.0, 0.0]", "[1e300, 1e300, 1e300]",
+        "0",
+        "-1",
+        "1e308",
+        "-1e308",
+        "nan",
+        "inf",
+        "6",
+        "2.0",
+        "\"x\"",
+        "[1, 2]",
+        "[]",
+        "[1, -1, 1, -1, 1, -1]",
+        "true",
+        "{ a = 1 }",
+        "[[1]]",
+        "\"extended-control\"",
+        "1000",
+        "7",
+        "[0.0, 0.0]",
+        "[1e300, 1e300, 1e300]",
     ]);
     let section = prop::sample::select(vec![
-        "[vehicle]", "[vehicle.limits]", "[vehicle.proximity]", "[controller]", "[world]", "[[world.surface]]", "[sim]",
-        "[mission]", "[[mission.waypoint]]", "[sweep]", "[[sweep.parameter]]", "[x]",
+        "[vehicle]",
+        "[vehicle.limits]",
+        "[vehicle.proximity]",
+        "[controller]",
+        "[world]",
+        "[[world.surface]]",
+        "[sim]",
+        "[mission]",
+        "[[mission.waypoint]]",
+        "[sweep]",
+        "[[sweep.parameter]]",
+        "[x]",
     ]);
     prop::collection::vec(
-        prop_oneof![section.prop_map(|s| s.to_string()), (key, value).prop_map(|(k, v)| format!("{k} = {v}"))],
+        prop_oneof![
+            section.prop_map(|s| s.to_string()),
+            (key, value).prop_map(|(k, v)| format!("{k} = {v}"))
+        ],
         0..30,
     )
     .prop_map(|lines| lines.join("\n"))

@@ -53,7 +53,11 @@ pub struct MoveLimits {
 pub fn move_duration(from: &Pose, to: &Pose, lim: &MoveLimits) -> f64 {
     let d = to.p - from.p;
     let horizontal = (d.x * d.x + d.y * d.y).sqrt();
-    let vertical_speed = if d.z > 0.0 { lim.speed_up } else { lim.speed_down };
+    let vertical_speed = if d.z > 0.0 {
+        lim.speed_up
+    } else {
+        lim.speed_down
+    };
     let angle = Rotation3::from_matrix_unchecked(from.r.transpose() * to.r).angle();
     let by_speed = [
         horizontal / lim.speed_xy.max(0.05),
@@ -94,7 +98,9 @@ struct Chain {
 impl Chain {
     /// One Euler step of the prefilter towards (r, v_r, a_r) with bandwidth w.
     fn step(&mut self, r: &Vec3, v_r: &Vec3, a_r: &Vec3, w: f64, dt: f64) {
-        let snap = (r - self.x) * w.powi(4) + (v_r - self.v) * (4.0 * w.powi(3)) + (a_r - self.a) * (6.0 * w * w)
+        let snap = (r - self.x) * w.powi(4)
+            + (v_r - self.v) * (4.0 * w.powi(3))
+            + (a_r - self.a) * (6.0 * w * w)
             - self.j * (4.0 * w);
         self.j += snap * dt;
         self.a += self.j * dt;
@@ -119,7 +125,12 @@ pub struct SmoothTarget {
 
 impl SmoothTarget {
     pub fn hold(pose: &Pose) -> SmoothTarget {
-        SmoothTarget { p: pose.p, v: Vec3::zeros(), a: Vec3::zeros(), r: pose.r }
+        SmoothTarget {
+            p: pose.p,
+            v: Vec3::zeros(),
+            a: Vec3::zeros(),
+            r: pose.r,
+        }
     }
 }
 
@@ -158,8 +169,18 @@ impl Smoother {
     /// Starts from a reference, continuing its derivatives.
     pub fn from_reference(r: &Reference) -> Smoother {
         Smoother {
-            pos: Chain { x: r.p, v: r.v, a: r.a, j: r.j },
-            phi: Chain { x: Vec3::zeros(), v: r.omega, a: r.omega_dot, j: r.omega_ddot },
+            pos: Chain {
+                x: r.p,
+                v: r.v,
+                a: r.a,
+                j: r.j,
+            },
+            phi: Chain {
+                x: Vec3::zeros(),
+                v: r.omega,
+                a: r.omega_dot,
+                j: r.omega_ddot,
+            },
             base: quat(&r.r),
         }
     }
@@ -179,7 +200,9 @@ impl Smoother {
         self.pos.step(&goal, &v_r, &target.a, w, dt);
 
         if self.phi.at_rest() && self.phi.x.norm() > 1e-9 {
-            self.base = UnitQuaternion::new_normalize(*(self.base * UnitQuaternion::from_scaled_axis(self.phi.x)).quaternion());
+            self.base = UnitQuaternion::new_normalize(
+                *(self.base * UnitQuaternion::from_scaled_axis(self.phi.x)).quaternion(),
+            );
             self.phi.x = Vec3::zeros();
         }
         let mut phi_t = (self.base.inverse() * quat(&target.r)).scaled_axis();
@@ -196,7 +219,9 @@ impl Smoother {
             v: self.pos.v,
             a: self.pos.a,
             j: self.pos.j,
-            r: *(self.base * UnitQuaternion::from_scaled_axis(self.phi.x)).to_rotation_matrix().matrix(),
+            r: *(self.base * UnitQuaternion::from_scaled_axis(self.phi.x))
+                .to_rotation_matrix()
+                .matrix(),
             omega: self.phi.v,
             omega_dot: self.phi.a,
             omega_ddot: self.phi.j,
@@ -220,9 +245,16 @@ pub struct Leg {
 enum Source {
     Plan(Trajectory),
     /// Braking to rest, then the legs start.
-    Brake { smoother: Smoother, target: SmoothTarget, then: Vec<Leg> },
+    Brake {
+        smoother: Smoother,
+        target: SmoothTarget,
+        then: Vec<Leg>,
+    },
     /// Following offboard setpoints.
-    Follow { smoother: Smoother, target: SmoothTarget },
+    Follow {
+        smoother: Smoother,
+        target: SmoothTarget,
+    },
 }
 
 /// The reference generator of the autopilot.
@@ -236,7 +268,9 @@ pub struct Guidance {
 }
 
 fn reference_is_finite(r: &Reference) -> bool {
-    [r.p, r.v, r.a, r.j, r.omega, r.omega_dot, r.omega_ddot].iter().all(|v| v.iter().all(|x| x.is_finite()))
+    [r.p, r.v, r.a, r.j, r.omega, r.omega_dot, r.omega_ddot]
+        .iter()
+        .all(|v| v.iter().all(|x| x.is_finite()))
         && r.r.iter().all(|x| x.is_finite())
 }
 
@@ -280,8 +314,17 @@ impl Guidance {
         } else {
             let smoother = Smoother::from_reference(&self.last);
             let stop = self.last.p + self.last.v * (4.0 / self.smooth.w_position);
-            let target = SmoothTarget { p: stop, v: Vec3::zeros(), a: Vec3::zeros(), r: self.last.r };
-            self.source = Source::Brake { smoother, target, then: legs };
+            let target = SmoothTarget {
+                p: stop,
+                v: Vec3::zeros(),
+                a: Vec3::zeros(),
+                r: self.last.r,
+            };
+            self.source = Source::Brake {
+                smoother,
+                target,
+                then: legs,
+            };
         }
     }
 
@@ -294,7 +337,12 @@ impl Guidance {
     pub fn follow(&mut self, target: SmoothTarget) {
         match &mut self.source {
             Source::Follow { target: t, .. } => *t = target,
-            _ => self.source = Source::Follow { smoother: Smoother::from_reference(&self.last), target },
+            _ => {
+                self.source = Source::Follow {
+                    smoother: Smoother::from_reference(&self.last),
+                    target,
+                }
+            }
         }
     }
 
@@ -314,8 +362,17 @@ impl Guidance {
     pub fn goal(&self) -> Pose {
         match &self.source {
             Source::Plan(traj) => traj.final_pose(),
-            Source::Brake { then, target, .. } => then.last().map_or(Pose { p: target.p, r: target.r }, |l| l.pose),
-            Source::Follow { target, .. } => Pose { p: target.p, r: target.r },
+            Source::Brake { then, target, .. } => then.last().map_or(
+                Pose {
+                    p: target.p,
+                    r: target.r,
+                },
+                |l| l.pose,
+            ),
+            Source::Follow { target, .. } => Pose {
+                p: target.p,
+                r: target.r,
+            },
         }
     }
 
@@ -329,7 +386,11 @@ impl Guidance {
                 smoother.step(target, &lim, dt);
                 smoother.reference()
             }
-            Source::Brake { smoother, target, then } => {
+            Source::Brake {
+                smoother,
+                target,
+                then,
+            } => {
                 smoother.step(target, &lim, dt);
                 if smoother.at_rest() {
                     start = Some(std::mem::take(then));
@@ -359,10 +420,21 @@ mod tests {
     use super::*;
 
     fn limits() -> MoveLimits {
-        MoveLimits { speed_xy: 2.0, speed_up: 1.0, speed_down: 0.5, accel: 2.0, turn_rate: 1.0 }
+        MoveLimits {
+            speed_xy: 2.0,
+            speed_up: 1.0,
+            speed_down: 0.5,
+            accel: 2.0,
+            turn_rate: 1.0,
+        }
     }
     fn smooth() -> SmoothLimits {
-        SmoothLimits { w_position: 3.0, w_attitude: 4.0, speed: 2.0, max_attitude_step: 1.0 }
+        SmoothLimits {
+            w_position: 3.0,
+            w_attitude: 4.0,
+            speed: 2.0,
+            max_attitude_step: 1.0,
+        }
     }
 
     #[test]
@@ -371,29 +443,56 @@ mod tests {
         let to = Pose::level(Vec3::new(20.0, 0.0, 0.0), 0.0);
         let d = move_duration(&from, &to, &limits());
         let traj = Trajectory::through(0.0, from, &[(to, d)]);
-        let peak = (0..1000).map(|i| traj.sample(d * i as f64 / 1000.0).v.norm()).fold(0.0, f64::max);
+        let peak = (0..1000)
+            .map(|i| traj.sample(d * i as f64 / 1000.0).v.norm())
+            .fold(0.0, f64::max);
         assert!(peak <= 2.0 + 1e-6 && peak > 1.9, "peak {peak}");
         // climbing 1 m at 1 m/s takes 2.19 s; descending at 0.5 m/s twice as long
-        let up = move_duration(&from, &Pose::level(Vec3::new(0.0, 0.0, 4.0), 0.0), &limits());
-        let down = move_duration(&Pose::level(Vec3::new(0.0, 0.0, 4.0), 0.0), &from, &limits());
+        let up = move_duration(
+            &from,
+            &Pose::level(Vec3::new(0.0, 0.0, 4.0), 0.0),
+            &limits(),
+        );
+        let down = move_duration(
+            &Pose::level(Vec3::new(0.0, 0.0, 4.0), 0.0),
+            &from,
+            &limits(),
+        );
         assert!((down / up - 2.0).abs() < 1e-9);
     }
 
     #[test]
     fn interrupting_a_plan_brakes_continuously_then_plans_from_rest() {
         let mut g = Guidance::new(Pose::level(Vec3::zeros(), 0.0), smooth());
-        g.go(0.0, vec![Leg { pose: Pose::level(Vec3::new(10.0, 0.0, 0.0), 0.0), limits: limits() }]);
+        g.go(
+            0.0,
+            vec![Leg {
+                pose: Pose::level(Vec3::new(10.0, 0.0, 0.0), 0.0),
+                limits: limits(),
+            }],
+        );
         let dt = 0.001;
         let mut prev = g.sample(0.0, dt);
         let mut t = 0.0;
         for k in 1..20_000 {
             t = k as f64 * dt;
             if k == 3000 {
-                g.go(t, vec![Leg { pose: Pose::level(Vec3::new(0.0, 5.0, 1.0), 0.0), limits: limits() }]);
+                g.go(
+                    t,
+                    vec![Leg {
+                        pose: Pose::level(Vec3::new(0.0, 5.0, 1.0), 0.0),
+                        limits: limits(),
+                    }],
+                );
             }
             let r = g.sample(t, dt);
             // no jumps in position, velocity or acceleration, bounded jerk changes
-            assert!((r.p - prev.p).norm() < 0.01 && (r.v - prev.v).norm() < 0.02 && (r.a - prev.a).norm() < 0.1, "k {k}");
+            assert!(
+                (r.p - prev.p).norm() < 0.01
+                    && (r.v - prev.v).norm() < 0.02
+                    && (r.a - prev.a).norm() < 0.1,
+                "k {k}"
+            );
             prev = r;
         }
         assert!(g.plan_done(t));

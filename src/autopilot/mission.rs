@@ -8,11 +8,19 @@ use crate::model::Vec3;
 pub enum Action {
     /// Fly to `p` (W, m), stop, hold `hold_s`, accept within `acceptance_m`; `yaw` about W z (rad)
     /// or keep the current heading.
-    Waypoint { p: Vec3, hold_s: f64, acceptance_m: f64, yaw: Option<f64> },
+    Waypoint {
+        p: Vec3,
+        hold_s: f64,
+        acceptance_m: f64,
+        yaw: Option<f64>,
+    },
     /// Climb vertically to height `z` (W, m).
     Takeoff { z: f64, yaw: Option<f64> },
     /// Land at (x, y) (W, m), or where the vehicle is.
-    Land { xy: Option<(f64, f64)>, yaw: Option<f64> },
+    Land {
+        xy: Option<(f64, f64)>,
+        yaw: Option<f64>,
+    },
     /// Return to launch: climb, fly home, land.
     ReturnToLaunch,
     /// Fly to `p` (or stay) and loiter `seconds`.

@@ -74,14 +74,19 @@ impl Refusal {
 pub enum Event {
     ModeChanged(FlightMode),
     Armed,
-    Disarmed { reason: &'static str },
+    Disarmed {
+        reason: &'static str,
+    },
     /// A mission item was reached (MAVLink seq = index).
     ItemReached(u16),
     /// The current mission item changed.
     CurrentItem(u16),
     MissionComplete,
     /// Text for STATUSTEXT; `warning` selects the severity.
-    Text { warning: bool, text: String },
+    Text {
+        warning: bool,
+        text: String,
+    },
 }
 
 /// Tunables, set from the parameter table (PX4 names in brackets).
@@ -219,12 +224,20 @@ impl Autopilot {
             guidance: Guidance::new(start, smooth),
             world: World::from_config(&config.world),
             gear_height_m: config.vehicle.landing_gear_height_m,
-            home: Pose { p: start.p, r: level(&start.r, None) },
+            home: Pose {
+                p: start.p,
+                r: level(&start.r, None),
+            },
             mission: Vec::new(),
             current: 0,
             mission_state: MissionState::NoMission,
             item_phase: ItemPhase::Pending,
-            offboard: Offboard { position: None, attitude: None, target_p: start.p, target_yaw: yaw_of(&start.r) },
+            offboard: Offboard {
+                position: None,
+                attitude: None,
+                target_p: start.p,
+                target_yaw: yaw_of(&start.r),
+            },
             armed_at: None,
             flown_since_arming: false,
             landed_since: None,
@@ -264,7 +277,8 @@ impl Autopilot {
     }
     pub fn is_taking_off(&self) -> bool {
         self.mode == FlightMode::Takeoff
-            || (self.mode == FlightMode::Mission && matches!(self.current_action(), Some(Action::Takeoff { .. })))
+            || (self.mode == FlightMode::Mission
+                && matches!(self.current_action(), Some(Action::Takeoff { .. })))
     }
     /// Drains what happened since the last call.
     pub fn take_events(&mut self) -> Vec<Event> {
@@ -278,7 +292,10 @@ impl Autopilot {
     }
 
     fn text(&mut self, warning: bool, text: impl Into<String>) {
-        self.events.push(Event::Text { warning, text: text.into() });
+        self.events.push(Event::Text {
+            warning,
+            text: text.into(),
+        });
     }
 
     fn enter(&mut self, mode: FlightMode) {
@@ -303,7 +320,10 @@ impl Autopilot {
     }
 
     fn land_limits(&self) -> MoveLimits {
-        MoveLimits { speed_down: self.params.land_speed_m_s, ..self.limits() }
+        MoveLimits {
+            speed_down: self.params.land_speed_m_s,
+            ..self.limits()
+        }
     }
 
     fn in_air(vehicle: &SimVehicle) -> bool {
@@ -339,8 +359,14 @@ impl Autopilot {
         }
         let t = vehicle.time().as_secs_f64();
         // PX4 sets home where the vehicle arms.
-        self.home = Pose { p: vehicle.pose().p, r: level(&vehicle.pose().r, None) };
-        self.guidance.reset(Pose { p: vehicle.pose().p, r: level(&vehicle.pose().r, None) });
+        self.home = Pose {
+            p: vehicle.pose().p,
+            r: level(&vehicle.pose().r, None),
+        };
+        self.guidance.reset(Pose {
+            p: vehicle.pose().p,
+            r: level(&vehicle.pose().r, None),
+        });
         vehicle.arm();
         self.armed_at = Some(t);
         self.flown_since_arming = false;
@@ -370,13 +396,23 @@ impl Autopilot {
         self.task = Task::None;
         self.events.push(Event::Disarmed { reason });
         tracing::info!(reason, "disarmed");
-        if matches!(self.mode, FlightMode::Land | FlightMode::ReturnToLaunch | FlightMode::Takeoff | FlightMode::Offboard) {
+        if matches!(
+            self.mode,
+            FlightMode::Land
+                | FlightMode::ReturnToLaunch
+                | FlightMode::Takeoff
+                | FlightMode::Offboard
+        ) {
             self.enter(FlightMode::Hold);
         }
     }
 
     /// Takes off to `height` m above home (None: MIS_TAKEOFF_ALT), then HOLD.
-    pub fn takeoff(&mut self, height: Option<f64>, vehicle: &mut SimVehicle) -> Result<(), Refusal> {
+    pub fn takeoff(
+        &mut self,
+        height: Option<f64>,
+        vehicle: &mut SimVehicle,
+    ) -> Result<(), Refusal> {
         if !vehicle.is_armed() {
             return Err(Refusal::Denied("Takeoff denied: disarmed"));
         }
@@ -387,15 +423,29 @@ impl Autopilot {
         let t = vehicle.time().as_secs_f64();
         let r = *self.guidance.reference();
         let z = (self.home.p.z + h).max(r.p.z);
-        let goal = Pose { p: Vec3::new(r.p.x, r.p.y, z), r: level(&r.r, None) };
+        let goal = Pose {
+            p: Vec3::new(r.p.x, r.p.y, z),
+            r: level(&r.r, None),
+        };
         self.enter(FlightMode::Takeoff);
         self.task = Task::PlanThenHold;
-        self.guidance.go(t, vec![Leg { pose: goal, limits: self.limits() }]);
+        self.guidance.go(
+            t,
+            vec![Leg {
+                pose: goal,
+                limits: self.limits(),
+            }],
+        );
         Ok(())
     }
 
     /// Lands at (x, y) in W, or where the vehicle is.
-    pub fn land(&mut self, xy: Option<(f64, f64)>, yaw: Option<f64>, vehicle: &mut SimVehicle) -> Result<(), Refusal> {
+    pub fn land(
+        &mut self,
+        xy: Option<(f64, f64)>,
+        yaw: Option<f64>,
+        vehicle: &mut SimVehicle,
+    ) -> Result<(), Refusal> {
         self.enter(FlightMode::Land);
         if !Self::in_air(vehicle) {
             self.task = Task::None;
@@ -411,12 +461,27 @@ impl Autopilot {
         let here = self.guidance.goal();
         let (x, y) = xy.unwrap_or((here.p.x, here.p.y));
         let r = level(&here.r, yaw);
-        let ground = self.world.support_height(x, y, here.p.z - self.gear_height_m) + self.gear_height_m;
+        let ground = self
+            .world
+            .support_height(x, y, here.p.z - self.gear_height_m)
+            + self.gear_height_m;
         let mut legs = Vec::new();
         if (x - here.p.x).hypot(y - here.p.y) > 0.05 {
-            legs.push(Leg { pose: Pose { p: Vec3::new(x, y, here.p.z), r }, limits: self.limits() });
+            legs.push(Leg {
+                pose: Pose {
+                    p: Vec3::new(x, y, here.p.z),
+                    r,
+                },
+                limits: self.limits(),
+            });
         }
-        legs.push(Leg { pose: Pose { p: Vec3::new(x, y, ground - LAND_OVERSHOOT_M), r }, limits: self.land_limits() });
+        legs.push(Leg {
+            pose: Pose {
+                p: Vec3::new(x, y, ground - LAND_OVERSHOOT_M),
+                r,
+            },
+            limits: self.land_limits(),
+        });
         legs
     }
 
@@ -438,12 +503,27 @@ impl Autopilot {
         let z = here.p.z.max(self.home.p.z + self.params.rtl_return_alt_m);
         let r = level(&here.r, None);
         let mut legs = vec![
-            Leg { pose: Pose { p: Vec3::new(here.p.x, here.p.y, z), r }, limits: self.limits() },
-            Leg { pose: Pose { p: Vec3::new(self.home.p.x, self.home.p.y, z), r }, limits: self.limits() },
+            Leg {
+                pose: Pose {
+                    p: Vec3::new(here.p.x, here.p.y, z),
+                    r,
+                },
+                limits: self.limits(),
+            },
+            Leg {
+                pose: Pose {
+                    p: Vec3::new(self.home.p.x, self.home.p.y, z),
+                    r,
+                },
+                limits: self.limits(),
+            },
         ];
         let ground = self.home.p.z;
         legs.push(Leg {
-            pose: Pose { p: Vec3::new(self.home.p.x, self.home.p.y, ground - LAND_OVERSHOOT_M), r },
+            pose: Pose {
+                p: Vec3::new(self.home.p.x, self.home.p.y, ground - LAND_OVERSHOOT_M),
+                r,
+            },
             limits: self.land_limits(),
         });
         legs
@@ -457,7 +537,13 @@ impl Autopilot {
     }
 
     /// Flies to `p` (W) and holds there (DO_REPOSITION), optionally with a new speed and heading.
-    pub fn reposition(&mut self, p: Vec3, yaw: Option<f64>, speed: Option<f64>, vehicle: &mut SimVehicle) -> Result<(), Refusal> {
+    pub fn reposition(
+        &mut self,
+        p: Vec3,
+        yaw: Option<f64>,
+        speed: Option<f64>,
+        vehicle: &mut SimVehicle,
+    ) -> Result<(), Refusal> {
         if !Self::in_air(vehicle) {
             return Err(Refusal::Denied("Reposition denied: not flying"));
         }
@@ -467,7 +553,13 @@ impl Autopilot {
         self.enter(FlightMode::Hold);
         let r = level(&self.guidance.goal().r, yaw);
         self.task = Task::PlanThenHold;
-        self.guidance.go(vehicle.time().as_secs_f64(), vec![Leg { pose: Pose { p, r }, limits: self.limits() }]);
+        self.guidance.go(
+            vehicle.time().as_secs_f64(),
+            vec![Leg {
+                pose: Pose { p, r },
+                limits: self.limits(),
+            }],
+        );
         Ok(())
     }
 
@@ -482,7 +574,10 @@ impl Autopilot {
 
     /// DO_SET_HOME: `None` = the current position.
     pub fn set_home(&mut self, p: Option<Vec3>, vehicle: &SimVehicle) {
-        self.home = Pose { p: p.unwrap_or(vehicle.pose().p), r: self.home.r };
+        self.home = Pose {
+            p: p.unwrap_or(vehicle.pose().p),
+            r: self.home.r,
+        };
     }
 
     /// Replaces the mission (items with their MAVLink seq). A running mission stops: HOLD.
@@ -491,7 +586,11 @@ impl Autopilot {
             self.enter(FlightMode::Hold);
             self.hold_here(vehicle.time().as_secs_f64());
         }
-        self.mission_state = if items.is_empty() { MissionState::NoMission } else { MissionState::NotStarted };
+        self.mission_state = if items.is_empty() {
+            MissionState::NoMission
+        } else {
+            MissionState::NotStarted
+        };
         self.mission = items;
         self.current = 0;
         self.item_phase = ItemPhase::Pending;
@@ -513,11 +612,19 @@ impl Autopilot {
     }
 
     /// MISSION mode: resumes at the current item; on the ground and armed, takes off first.
-    pub fn start_mission(&mut self, first: Option<usize>, vehicle: &mut SimVehicle) -> Result<(), Refusal> {
+    pub fn start_mission(
+        &mut self,
+        first: Option<usize>,
+        vehicle: &mut SimVehicle,
+    ) -> Result<(), Refusal> {
         if self.mission.is_empty() {
             return Err(Refusal::Denied("Mission denied: no mission"));
         }
-        let first = first.unwrap_or(if self.mission_state == MissionState::Complete { 0 } else { self.current });
+        let first = first.unwrap_or(if self.mission_state == MissionState::Complete {
+            0
+        } else {
+            self.current
+        });
         if first >= self.mission.len() {
             return Err(Refusal::Denied("Mission denied: no such item"));
         }
@@ -526,14 +633,20 @@ impl Autopilot {
             self.events.push(Event::CurrentItem(first as u16));
         }
         self.current = first;
-        if vehicle.is_armed() { self.start_mission_from(first, vehicle) } else {
+        if vehicle.is_armed() {
+            self.start_mission_from(first, vehicle)
+        } else {
             // Selected while disarmed: PX4 starts it on arming.
             self.mission_state = MissionState::NotStarted;
             Ok(())
         }
     }
 
-    fn start_mission_from(&mut self, first: usize, vehicle: &mut SimVehicle) -> Result<(), Refusal> {
+    fn start_mission_from(
+        &mut self,
+        first: usize,
+        vehicle: &mut SimVehicle,
+    ) -> Result<(), Refusal> {
         self.current = first;
         self.mission_state = MissionState::Active;
         self.item_phase = ItemPhase::Pending;
@@ -545,8 +658,19 @@ impl Autopilot {
             // PX4 inserts a takeoff when a mission starts on the ground.
             let r = *self.guidance.reference();
             let z = self.home.p.z + self.params.takeoff_alt_m;
-            self.guidance.go(t, vec![Leg { pose: Pose { p: Vec3::new(r.p.x, r.p.y, z), r: level(&r.r, None) }, limits: self.limits() }]);
-            self.item_phase = ItemPhase::Holding { until: f64::INFINITY };
+            self.guidance.go(
+                t,
+                vec![Leg {
+                    pose: Pose {
+                        p: Vec3::new(r.p.x, r.p.y, z),
+                        r: level(&r.r, None),
+                    },
+                    limits: self.limits(),
+                }],
+            );
+            self.item_phase = ItemPhase::Holding {
+                until: f64::INFINITY,
+            };
             self.task = Task::PlanThenHold;
         }
         Ok(())
@@ -556,7 +680,9 @@ impl Autopilot {
     pub fn start_offboard(&mut self, vehicle: &mut SimVehicle) -> Result<(), Refusal> {
         let t = vehicle.time().as_secs_f64();
         let fresh = |at: Option<f64>| at.is_some_and(|a| t - a <= OFFBOARD_FRESH_S);
-        if !fresh(self.offboard.position.map(|x| x.0)) && !fresh(self.offboard.attitude.map(|x| x.0)) {
+        if !fresh(self.offboard.position.map(|x| x.0))
+            && !fresh(self.offboard.attitude.map(|x| x.0))
+        {
             return Err(Refusal::NotNow("Offboard denied: no recent setpoint"));
         }
         let r = *self.guidance.reference();
@@ -596,7 +722,10 @@ impl Autopilot {
         }
         if !Self::in_air(vehicle) && !vehicle.is_armed() {
             // Disarmed on the ground: the reference sits where the vehicle is.
-            self.guidance.reset(Pose { p: tel.p_w, r: level(&vehicle.pose().r, None) });
+            self.guidance.reset(Pose {
+                p: tel.p_w,
+                r: level(&vehicle.pose().r, None),
+            });
         }
         let reference = self.guidance.sample(t, dt);
         vehicle.set_reference(reference);
@@ -685,7 +814,12 @@ impl Autopilot {
         if !vehicle.is_armed() {
             return;
         }
-        self.guidance.follow(SmoothTarget { p: self.offboard.target_p, v: v_ff, a: a_ff, r });
+        self.guidance.follow(SmoothTarget {
+            p: self.offboard.target_p,
+            v: v_ff,
+            a: a_ff,
+            r,
+        });
     }
 
     fn finish_item(&mut self, t: f64, vehicle: &mut SimVehicle) {
@@ -725,12 +859,19 @@ impl Autopilot {
                     return;
                 }
                 match action {
-                    Action::Waypoint { p, hold_s, acceptance_m, .. } => {
+                    Action::Waypoint {
+                        p,
+                        hold_s,
+                        acceptance_m,
+                        ..
+                    } => {
                         if (tel.p_w - p).norm() <= acceptance_m.max(0.05) {
                             self.item_phase = ItemPhase::Holding { until: t + hold_s };
                         }
                     }
-                    Action::LoiterTime { seconds, .. } => self.item_phase = ItemPhase::Holding { until: t + seconds },
+                    Action::LoiterTime { seconds, .. } => {
+                        self.item_phase = ItemPhase::Holding { until: t + seconds }
+                    }
                     Action::Land { .. } | Action::ReturnToLaunch => {
                         if vehicle.phase() == Phase::Idle || !vehicle.is_armed() {
                             self.finish_item(t, vehicle);
@@ -756,15 +897,33 @@ impl Autopilot {
     fn start_item(&mut self, t: f64, action: Action, vehicle: &mut SimVehicle) {
         let goal = self.guidance.goal();
         let legs = match action {
-            Action::Waypoint { p, yaw, .. } => vec![Leg { pose: Pose { p, r: level(&goal.r, yaw) }, limits: self.limits() }],
+            Action::Waypoint { p, yaw, .. } => vec![Leg {
+                pose: Pose {
+                    p,
+                    r: level(&goal.r, yaw),
+                },
+                limits: self.limits(),
+            }],
             Action::Takeoff { z, yaw } => {
                 let z = z.max(goal.p.z);
-                vec![Leg { pose: Pose { p: Vec3::new(goal.p.x, goal.p.y, z), r: level(&goal.r, yaw) }, limits: self.limits() }]
+                vec![Leg {
+                    pose: Pose {
+                        p: Vec3::new(goal.p.x, goal.p.y, z),
+                        r: level(&goal.r, yaw),
+                    },
+                    limits: self.limits(),
+                }]
             }
             Action::Land { xy, yaw } => self.landing_legs(xy, yaw),
             Action::ReturnToLaunch => self.rtl_legs(),
             Action::LoiterTime { p, .. } => {
-                vec![Leg { pose: Pose { p: p.unwrap_or(goal.p), r: level(&goal.r, None) }, limits: self.limits() }]
+                vec![Leg {
+                    pose: Pose {
+                        p: p.unwrap_or(goal.p),
+                        r: level(&goal.r, None),
+                    },
+                    limits: self.limits(),
+                }]
             }
             Action::Delay { seconds } => {
                 self.item_phase = ItemPhase::Holding { until: t + seconds };
@@ -790,8 +949,19 @@ impl Autopilot {
             // Landed in the middle of a mission (e.g. after a land item): take off again.
             let r = *self.guidance.reference();
             let z = self.home.p.z + self.params.takeoff_alt_m;
-            self.guidance.go(t, vec![Leg { pose: Pose { p: Vec3::new(r.p.x, r.p.y, z), r: level(&r.r, None) }, limits: self.limits() }]);
-            self.item_phase = ItemPhase::Holding { until: f64::INFINITY };
+            self.guidance.go(
+                t,
+                vec![Leg {
+                    pose: Pose {
+                        p: Vec3::new(r.p.x, r.p.y, z),
+                        r: level(&r.r, None),
+                    },
+                    limits: self.limits(),
+                }],
+            );
+            self.item_phase = ItemPhase::Holding {
+                until: f64::INFINITY,
+            };
             return;
         }
         self.guidance.go(t, legs);
@@ -827,14 +997,22 @@ mod tests {
         fly(&mut v, &mut ap, 8.0);
         assert_eq!(ap.mode(), FlightMode::Hold);
         assert!((v.pose().p.z - 2.1).abs() < 0.02, "{:?}", v.pose().p);
-        let sp = PositionSetpoint { p: Some(Vec3::new(1.0, -1.0, 2.1)), yaw: Some(-1.0), ..Default::default() };
+        let sp = PositionSetpoint {
+            p: Some(Vec3::new(1.0, -1.0, 2.1)),
+            yaw: Some(-1.0),
+            ..Default::default()
+        };
         ap.offboard_position(sp, v.time());
         ap.start_offboard(&mut v).unwrap();
         for _ in 0..100 {
             ap.offboard_position(sp, v.time());
             fly(&mut v, &mut ap, 0.1);
         }
-        assert!((v.pose().p - Vec3::new(1.0, -1.0, 2.1)).norm() < 0.02, "{:?}", v.pose().p);
+        assert!(
+            (v.pose().p - Vec3::new(1.0, -1.0, 2.1)).norm() < 0.02,
+            "{:?}",
+            v.pose().p
+        );
         let roll = *Rotation3::from_euler_angles(10f64.to_radians(), 0.0, -1.0).matrix();
         for _ in 0..100 {
             ap.offboard_position(sp, v.time());
@@ -842,8 +1020,16 @@ mod tests {
             fly(&mut v, &mut ap, 0.1);
         }
         let (r, _, y) = Rotation3::from_matrix_unchecked(v.pose().r).euler_angles();
-        assert!((r.to_degrees() - 10.0).abs() < 0.5 && (y + 1.0).abs() < 0.01, "roll {} yaw {y}", r.to_degrees());
-        assert!((v.pose().p - Vec3::new(1.0, -1.0, 2.1)).norm() < 0.02, "position held while rolled: {:?}", v.pose().p);
+        assert!(
+            (r.to_degrees() - 10.0).abs() < 0.5 && (y + 1.0).abs() < 0.01,
+            "roll {} yaw {y}",
+            r.to_degrees()
+        );
+        assert!(
+            (v.pose().p - Vec3::new(1.0, -1.0, 2.1)).norm() < 0.02,
+            "position held while rolled: {:?}",
+            v.pose().p
+        );
         // setpoints stop: HOLD after COM_OF_LOSS_T
         fly(&mut v, &mut ap, 1.5);
         assert_eq!(ap.mode(), FlightMode::Hold);

@@ -4,8 +4,8 @@ use std::net::SocketAddr;
 
 use toml::Table;
 
-use super::reader::{Origins, Section};
 use super::ConfigIssue;
+use super::reader::{Origins, Section};
 
 /// Stream rate keys, in the order the link's stream table uses (`link::streams::Stream::ALL`).
 pub const STREAM_KEYS: [&str; 21] = [
@@ -100,7 +100,10 @@ fn read_endpoint(s: &mut Section, name: &str) -> EndpointConfig {
         Ok(a) => a,
         Err(_) => {
             if e.has("remote") {
-                e.problem("remote", format!("\"{remote_text}\" is not an address like 127.0.0.1:14550"));
+                e.problem(
+                    "remote",
+                    format!("\"{remote_text}\" is not an address like 127.0.0.1:14550"),
+                );
             }
             SocketAddr::from(([127, 0, 0, 1], 0))
         }
@@ -112,10 +115,19 @@ fn read_endpoint(s: &mut Section, name: &str) -> EndpointConfig {
         rates
     };
     e.finish();
-    EndpointConfig { name: name.to_string(), local_port: local_port as u16, remote, rates_hz }
+    EndpointConfig {
+        name: name.to_string(),
+        local_port: local_port as u16,
+        remote,
+        rates_hz,
+    }
 }
 
-pub(crate) fn read_link(doc: &Table, origins: &Origins, issues: &mut Vec<ConfigIssue>) -> LinkConfig {
+pub(crate) fn read_link(
+    doc: &Table,
+    origins: &Origins,
+    issues: &mut Vec<ConfigIssue>,
+) -> LinkConfig {
     let mut s = Section::root(doc, "link", origins, issues);
     let system_id = s.u64("system_id");
     if !(1..=250).contains(&system_id) && s.has("system_id") {
@@ -134,7 +146,10 @@ pub(crate) fn read_link(doc: &Table, origins: &Origins, issues: &mut Vec<ConfigI
     if start.len() != 2 && s.has("start_xy_m") {
         s.problem("start_xy_m", "needs [x, y]");
     }
-    let start_xy_m = [start.first().copied().unwrap_or(0.0), start.get(1).copied().unwrap_or(0.0)];
+    let start_xy_m = [
+        start.first().copied().unwrap_or(0.0),
+        start.get(1).copied().unwrap_or(0.0),
+    ];
     let start_yaw_deg = s.f64("start_yaw_deg");
     let tlog = s.bool("tlog");
     let flight_log = s.bool("flight_log");
@@ -152,7 +167,7 @@ pub(crate) fn read_link(doc: &Table, origins: &Origins, issues: &mut Vec<ConfigI
         if c.cells == 0 {
             b.problem("cells", "must be at least 1");
         }
-        if !(c.cell_v_empty < c.cell_v_charged) {
+        if c.cell_v_empty >= c.cell_v_charged {
             b.problem("cell_v_empty", "must be below cell_v_charged");
         }
         if c.efficiency > 1.0 {
@@ -186,19 +201,36 @@ mod tests {
     fn defaults_follow_px4_sitl_ports_and_instances_offset_them() {
         let c = default_config().unwrap().link;
         assert_eq!(c.system_id, 1);
-        assert_eq!((c.endpoints[0].local_port, c.endpoints[0].remote.port()), (18570, 14550));
-        assert_eq!((c.endpoints[1].local_port, c.endpoints[1].remote.port()), (14580, 14540));
+        assert_eq!(
+            (c.endpoints[0].local_port, c.endpoints[0].remote.port()),
+            (18570, 14550)
+        );
+        assert_eq!(
+            (c.endpoints[1].local_port, c.endpoints[1].remote.port()),
+            (14580, 14540)
+        );
         let i2 = c.for_instance(2);
         assert_eq!(i2.system_id, 3);
-        assert_eq!((i2.endpoints[0].local_port, i2.endpoints[0].remote.port()), (18572, 14550));
-        assert_eq!((i2.endpoints[1].local_port, i2.endpoints[1].remote.port()), (14582, 14542));
+        assert_eq!(
+            (i2.endpoints[0].local_port, i2.endpoints[0].remote.port()),
+            (18572, 14550)
+        );
+        assert_eq!(
+            (i2.endpoints[1].local_port, i2.endpoints[1].remote.port()),
+            (14582, 14542)
+        );
     }
 
     #[test]
     fn bad_link_values_are_reported_with_their_keys() {
         let bad = "[link]\nsystem_id = 255\n[link.gcs]\nremote = \"nowhere\"\n[link.api.rates_hz]\nattitude = -1\nwarp = 3\n";
         let err = from_sources(&[("l.toml", bad)]).unwrap_err().to_string();
-        for needle in ["link.system_id", "link.gcs.remote", "link.api.rates_hz.attitude", "link.api.rates_hz.warp"] {
+        for needle in [
+            "link.system_id",
+            "link.gcs.remote",
+            "link.api.rates_hz.attitude",
+            "link.api.rates_hz.warp",
+        ] {
             assert!(err.contains(needle), "{needle} missing in {err}");
         }
     }

@@ -555,7 +555,7 @@ fn read_sim(doc: &Table, origins: &Origins, issues: &mut Vec<ConfigIssue>) -> Si
         ("control_rate_hz", c.control_rate_hz),
         ("log_rate_hz", c.log_rate_hz),
     ] {
-        if rate == 0 || c.physics_rate_hz % rate != 0 {
+        if rate == 0 || !c.physics_rate_hz.is_multiple_of(rate) {
             s.problem(
                 key,
                 format!(

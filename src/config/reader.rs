@@ -176,7 +176,10 @@ impl<'a> Section<'a> {
         match self.get(key) {
             Some(Value::Boolean(b)) => *b,
             Some(v) => {
-                self.problem(key, format!("expected true or false, found {}", describe(v)));
+                self.problem(
+                    key,
+                    format!("expected true or false, found {}", describe(v)),
+                );
                 false
             }
             None => false,

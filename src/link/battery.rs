@@ -18,7 +18,13 @@ pub struct Battery {
 
 impl Battery {
     pub fn new(config: &BatteryConfig) -> Battery {
-        let mut b = Battery { config: config.clone(), drawn_j: 0.0, charge_as: 0.0, current_a: 0.0, voltage_v: 0.0 };
+        let mut b = Battery {
+            config: config.clone(),
+            drawn_j: 0.0,
+            charge_as: 0.0,
+            current_a: 0.0,
+            voltage_v: 0.0,
+        };
         b.voltage_v = b.open_circuit_v();
         b
     }
@@ -30,7 +36,9 @@ impl Battery {
 
     /// Capacity at the nominal (mean) voltage, J.
     pub fn capacity_j(&self) -> f64 {
-        let nominal = 0.5 * (self.config.cell_v_charged + self.config.cell_v_empty) * self.config.cells as f64;
+        let nominal = 0.5
+            * (self.config.cell_v_charged + self.config.cell_v_empty)
+            * self.config.cells as f64;
         self.config.capacity_mah * 3.6 * nominal
     }
 
@@ -76,7 +84,14 @@ mod tests {
     use super::*;
 
     fn cfg() -> BatteryConfig {
-        BatteryConfig { cells: 4, capacity_mah: 5000.0, cell_v_charged: 4.2, cell_v_empty: 3.5, internal_resistance_ohm: 0.0, efficiency: 1.0 }
+        BatteryConfig {
+            cells: 4,
+            capacity_mah: 5000.0,
+            cell_v_charged: 4.2,
+            cell_v_empty: 3.5,
+            internal_resistance_ohm: 0.0,
+            efficiency: 1.0,
+        }
     }
 
     #[test]

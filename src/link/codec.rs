@@ -6,7 +6,7 @@
 //! COMMAND_LONG/COMMAND_INT are also decoded by hand into [`RawCommand`], keeping the raw id.
 //! Encoding is done here too so that an ACK can echo a command id the dialect has no name for.
 
-use mavlink::dialects::common::{MavCmd, MavMessage, COMMAND_ACK_DATA};
+use mavlink::dialects::common::{COMMAND_ACK_DATA, MavCmd, MavMessage};
 use mavlink::{MAVLinkMessageRaw, MavHeader, MavlinkVersion, Message};
 use num_traits::ToPrimitive;
 
@@ -99,7 +99,11 @@ fn raw_command(msgid: u32, payload: &[u8]) -> Option<RawCommand> {
 }
 
 fn raw_parts(raw: &MAVLinkMessageRaw) -> (MavHeader, usize) {
-    let header = MavHeader { system_id: raw.system_id(), component_id: raw.component_id(), sequence: raw.sequence() };
+    let header = MavHeader {
+        system_id: raw.system_id(),
+        component_id: raw.component_id(),
+        sequence: raw.sequence(),
+    };
     let len = match raw {
         MAVLinkMessageRaw::V1(m) => m.raw_bytes().len(),
         MAVLinkMessageRaw::V2(m) => m.raw_bytes().len(),
@@ -142,7 +146,15 @@ fn frame_v2(header: &MavHeader, msgid: u32, extra_crc: u8, payload: &[u8]) -> Ve
         len -= 1;
     }
     let mut f = Vec::with_capacity(12 + len);
-    f.extend_from_slice(&[0xFD, len as u8, 0, 0, header.sequence, header.system_id as u8, header.component_id]);
+    f.extend_from_slice(&[
+        0xFD,
+        len as u8,
+        0,
+        0,
+        header.sequence,
+        header.system_id as u8,
+        header.component_id,
+    ]);
     f.extend_from_slice(&msgid.to_le_bytes()[..3]);
     f.extend_from_slice(&payload[..len]);
     let crc = mavlink::calculate_crc(&f[1..], extra_crc);
@@ -160,7 +172,10 @@ pub fn encode(header: &MavHeader, msg: &MavMessage) -> Vec<u8> {
 
 /// A COMMAND_ACK for any command id, even one the dialect has no variant for.
 pub fn encode_command_ack(header: &MavHeader, command: u16, ack: &COMMAND_ACK_DATA) -> Vec<u8> {
-    let msg = MavMessage::COMMAND_ACK(COMMAND_ACK_DATA { command: MavCmd::MAV_CMD_NAV_WAYPOINT, ..ack.clone() });
+    let msg = MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
+        command: MavCmd::MAV_CMD_NAV_WAYPOINT,
+        ..ack.clone()
+    });
     let mut payload = [0u8; 255];
     let n = msg.ser(MavlinkVersion::V2, &mut payload).max(3);
     // COMMAND_ACK starts with `command: u16`.
@@ -180,16 +195,25 @@ mod tests {
     use mavlink::dialects::common::*;
 
     fn gcs() -> MavHeader {
-        MavHeader { system_id: 255, component_id: 190, sequence: 7 }
+        MavHeader {
+            system_id: 255,
+            component_id: 190,
+            sequence: 7,
+        }
     }
 
     #[test]
     fn own_encoder_round_trips_through_the_crate_reader() {
-        let hb = MavMessage::HEARTBEAT(HEARTBEAT_DATA { custom_mode: 0x0304_0000, ..Default::default() });
+        let hb = MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+            custom_mode: 0x0304_0000,
+            ..Default::default()
+        });
         let bytes = encode(&gcs(), &hb);
         let d = decode_datagram(&bytes);
         assert_eq!(d.garbage_bytes, 0);
-        let Inbound::Message(h, m) = &d.frames[0] else { panic!("{:?}", d.frames) };
+        let Inbound::Message(h, m) = &d.frames[0] else {
+            panic!("{:?}", d.frames)
+        };
         assert_eq!(h.system_id, 255);
         assert!(matches!(**m, MavMessage::HEARTBEAT(ref x) if x.custom_mode == 0x0304_0000));
     }
@@ -202,11 +226,25 @@ mod tests {
         payload[31] = 1;
         let f = frame_v2(&gcs(), 76, MavMessage::extra_crc(76), &payload);
         let d = decode_datagram(&f);
-        let Inbound::Command(_, c) = d.frames[0] else { panic!("{:?}", d.frames) };
+        let Inbound::Command(_, c) = d.frames[0] else {
+            panic!("{:?}", d.frames)
+        };
         assert_eq!((c.command, c.target_system), (31_337, 1));
-        let ack = encode_command_ack(&gcs(), 31_337, &COMMAND_ACK_DATA { result: MavResult::MAV_RESULT_UNSUPPORTED, ..Default::default() });
-        let raw = mavlink::MavlinkReader::new(&ack[..]).read_any_raw_message::<MavMessage>().unwrap();
-        assert_eq!(u16::from_le_bytes([raw.payload()[0], raw.payload()[1]]), 31_337);
+        let ack = encode_command_ack(
+            &gcs(),
+            31_337,
+            &COMMAND_ACK_DATA {
+                result: MavResult::MAV_RESULT_UNSUPPORTED,
+                ..Default::default()
+            },
+        );
+        let raw = mavlink::MavlinkReader::new(&ack[..])
+            .read_any_raw_message::<MavMessage>()
+            .unwrap();
+        assert_eq!(
+            u16::from_le_bytes([raw.payload()[0], raw.payload()[1]]),
+            31_337
+        );
     }
 
     #[test]
@@ -215,7 +253,13 @@ mod tests {
         let mut bad = hb.clone();
         let last = bad.len() - 1;
         bad[last] ^= 0xFF;
-        for bytes in [bad, hb[..hb.len() - 3].to_vec(), vec![0xFD; 300], vec![], vec![0xFE, 0x09]] {
+        for bytes in [
+            bad,
+            hb[..hb.len() - 3].to_vec(),
+            vec![0xFD; 300],
+            vec![],
+            vec![0xFE, 0x09],
+        ] {
             let d = decode_datagram(&bytes);
             assert!(d.frames.is_empty());
             assert_eq!(d.garbage_bytes, bytes.len());

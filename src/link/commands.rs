@@ -2,8 +2,8 @@
 //! vehicle executes the request and answers with the COMMAND_ACK.
 
 use super::codec::RawCommand;
-use super::convert::{yaw_world_from_ned, GeoFrame};
-use super::identity::{mode_from_px4, RequestedMode};
+use super::convert::{GeoFrame, yaw_world_from_ned};
+use super::identity::{RequestedMode, mode_from_px4};
 use crate::model::Vec3;
 
 /// MAV_CMD ids this vehicle knows (common.xml numbers).
@@ -37,24 +37,43 @@ const MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: u8 = 6;
 /// What a command asks for.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Request {
-    Arm { force: bool },
-    Disarm { force: bool },
+    Arm {
+        force: bool,
+    },
+    Disarm {
+        force: bool,
+    },
     /// Height above home, m; `None` = MIS_TAKEOFF_ALT.
-    Takeoff { height: Option<f64> },
-    Land { xy: Option<(f64, f64)>, yaw: Option<f64> },
+    Takeoff {
+        height: Option<f64>,
+    },
+    Land {
+        xy: Option<(f64, f64)>,
+        yaw: Option<f64>,
+    },
     ReturnToLaunch,
     SetMode(RequestedMode),
-    MissionStart { first: Option<usize> },
+    MissionStart {
+        first: Option<usize>,
+    },
     /// NAV_LOITER_UNLIM: HOLD.
     Hold,
     /// Fly to a point in W (missing coordinates keep the current ones) and hold.
-    Reposition { lat_lon: Option<(f64, f64)>, height: Option<f64>, yaw: Option<f64>, speed: Option<f64> },
+    Reposition {
+        lat_lon: Option<(f64, f64)>,
+        height: Option<f64>,
+        yaw: Option<f64>,
+        speed: Option<f64>,
+    },
     ChangeSpeed(f64),
     SetMissionCurrent(u16),
     /// `None` = the current position; else a point in W.
     SetHome(Option<Vec3>),
     RequestMessage(u32),
-    SetMessageInterval { message_id: u32, interval_us: f64 },
+    SetMessageInterval {
+        message_id: u32,
+        interval_us: f64,
+    },
     GetMessageInterval(u32),
     Reboot,
     Terminate,
@@ -94,8 +113,14 @@ fn lat_lon(c: &RawCommand) -> Option<(f64, f64)> {
 /// A height above W z = 0 from p7: relative frames add home, others are AMSL.
 fn height_w(c: &RawCommand, ctx: &CommandContext) -> Option<f64> {
     let z = finite(c.p7)?;
-    let relative = c.x_int.is_some() && (c.frame == MAV_FRAME_GLOBAL_RELATIVE_ALT_INT || c.frame == MAV_FRAME_GLOBAL_RELATIVE_ALT);
-    Some(if relative { ctx.home_z + z } else { z - ctx.geo.alt_amsl_m })
+    let relative = c.x_int.is_some()
+        && (c.frame == MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+            || c.frame == MAV_FRAME_GLOBAL_RELATIVE_ALT);
+    Some(if relative {
+        ctx.home_z + z
+    } else {
+        z - ctx.geo.alt_amsl_m
+    })
 }
 
 /// NAV_TAKEOFF param7 (spec 5.2): NaN -> MIS_TAKEOFF_ALT; above home AMSL -> AMSL (QGC);
@@ -117,10 +142,12 @@ pub fn decode(c: &RawCommand, ctx: &CommandContext) -> Request {
     match c.command {
         id::COMPONENT_ARM_DISARM => {
             let force = c.p[1] == FORCE_MAGIC;
-            match c.p[0] {
-                x if x == 1.0 => Request::Arm { force },
-                x if x == 0.0 => Request::Disarm { force },
-                _ => Request::Invalid("param1 must be 0 or 1"),
+            if c.p[0] == 1.0 {
+                Request::Arm { force }
+            } else if c.p[0] == 0.0 {
+                Request::Disarm { force }
+            } else {
+                Request::Invalid("param1 must be 0 or 1")
             }
         }
         id::NAV_TAKEOFF => match takeoff_height(c.p7, ctx) {
@@ -128,8 +155,13 @@ pub fn decode(c: &RawCommand, ctx: &CommandContext) -> Request {
             Err(e) => Request::Invalid(e),
         },
         id::NAV_LAND => {
-            let xy = lat_lon(c).and_then(|(lat, lon)| ctx.geo.to_world(lat, lon, 0.0)).map(|p| (p.x, p.y));
-            Request::Land { xy, yaw: finite(c.p[3]).map(yaw_world_from_ned) }
+            let xy = lat_lon(c)
+                .and_then(|(lat, lon)| ctx.geo.to_world(lat, lon, 0.0))
+                .map(|p| (p.x, p.y));
+            Request::Land {
+                xy,
+                yaw: finite(c.p[3]).map(yaw_world_from_ned),
+            }
         }
         id::NAV_RETURN_TO_LAUNCH => Request::ReturnToLaunch,
         id::NAV_LOITER_UNLIM => Request::Hold,
@@ -149,7 +181,12 @@ pub fn decode(c: &RawCommand, ctx: &CommandContext) -> Request {
         }
         id::DO_REPOSITION => {
             let speed = finite(c.p[0]).filter(|s| *s > 0.0);
-            Request::Reposition { lat_lon: lat_lon(c), height: height_w(c, ctx), yaw: finite(c.p[3]).map(yaw_world_from_ned), speed }
+            Request::Reposition {
+                lat_lon: lat_lon(c),
+                height: height_w(c, ctx),
+                yaw: finite(c.p[3]).map(yaw_world_from_ned),
+                speed,
+            }
         }
         id::DO_CHANGE_SPEED => match finite(c.p[1]) {
             Some(s) if s > 0.0 => Request::ChangeSpeed(s),
@@ -179,7 +216,10 @@ pub fn decode(c: &RawCommand, ctx: &CommandContext) -> Request {
         },
         id::REQUEST_AUTOPILOT_CAPABILITIES => Request::RequestMessage(AUTOPILOT_VERSION_ID),
         id::SET_MESSAGE_INTERVAL => match (finite(c.p[0]), finite(c.p[1])) {
-            (Some(m), Some(i)) if m >= 0.0 => Request::SetMessageInterval { message_id: m as u32, interval_us: i },
+            (Some(m), Some(i)) if m >= 0.0 => Request::SetMessageInterval {
+                message_id: m as u32,
+                interval_us: i,
+            },
             _ => Request::Invalid("bad message id or interval"),
         },
         id::GET_MESSAGE_INTERVAL => match finite(c.p[0]) {
@@ -197,7 +237,14 @@ mod tests {
     use super::*;
 
     fn ctx() -> CommandContext {
-        CommandContext { geo: GeoFrame { lat_deg: 47.0, lon_deg: 8.0, alt_amsl_m: 488.0 }, home_z: 0.1 }
+        CommandContext {
+            geo: GeoFrame {
+                lat_deg: 47.0,
+                lon_deg: 8.0,
+                alt_amsl_m: 488.0,
+            },
+            home_z: 0.1,
+        }
     }
 
     fn cmd(command: u16, p: [f32; 7]) -> RawCommand {
@@ -218,27 +265,62 @@ mod tests {
     #[test]
     fn takeoff_param7_rules() {
         let nan = f32::NAN;
-        assert_eq!(decode(&cmd(22, [nan; 7]), &ctx()), Request::Takeoff { height: None });
+        assert_eq!(
+            decode(&cmd(22, [nan; 7]), &ctx()),
+            Request::Takeoff { height: None }
+        );
         // MAVProxy: relative
-        assert_eq!(decode(&cmd(22, [0., 0., 0., 0., 0., 0., 5.]), &ctx()), Request::Takeoff { height: Some(5.0) });
+        assert_eq!(
+            decode(&cmd(22, [0., 0., 0., 0., 0., 0., 5.]), &ctx()),
+            Request::Takeoff { height: Some(5.0) }
+        );
         // QGC: AMSL (home at 488.1 m)
-        let Request::Takeoff { height: Some(h) } = decode(&cmd(22, [-1., 0., 0., nan, nan, nan, 490.6]), &ctx()) else { panic!() };
+        let Request::Takeoff { height: Some(h) } =
+            decode(&cmd(22, [-1., 0., 0., nan, nan, nan, 490.6]), &ctx())
+        else {
+            panic!()
+        };
         assert!((h - 2.5).abs() < 1e-3, "{h}");
-        assert!(matches!(decode(&cmd(22, [0., 0., 0., 0., 0., 0., -3.]), &ctx()), Request::Invalid(_)));
+        assert!(matches!(
+            decode(&cmd(22, [0., 0., 0., 0., 0., 0., -3.]), &ctx()),
+            Request::Invalid(_)
+        ));
     }
 
     #[test]
     fn modes_arming_and_unknown_commands() {
-        let set_mode = |main: f32, sub: f32| decode(&cmd(176, [129., main, sub, 0., 0., 0., 0.]), &ctx());
+        let set_mode =
+            |main: f32, sub: f32| decode(&cmd(176, [129., main, sub, 0., 0., 0., 0.]), &ctx());
         use crate::autopilot::FlightMode;
-        assert_eq!(set_mode(4., 4.), Request::SetMode(RequestedMode::Mode(FlightMode::Mission)));
-        assert_eq!(set_mode(6., 0.), Request::SetMode(RequestedMode::Mode(FlightMode::Offboard)));
-        assert_eq!(set_mode(5., 0.), Request::SetMode(RequestedMode::Unsupported));
-        assert_eq!(decode(&cmd(400, [1., 21196., 0., 0., 0., 0., 0.]), &ctx()), Request::Arm { force: true });
-        assert_eq!(decode(&cmd(400, [0., 0., 0., 0., 0., 0., 0.]), &ctx()), Request::Disarm { force: false });
-        assert!(matches!(decode(&cmd(400, [f32::NAN; 7]), &ctx()), Request::Invalid(_)));
+        assert_eq!(
+            set_mode(4., 4.),
+            Request::SetMode(RequestedMode::Mode(FlightMode::Mission))
+        );
+        assert_eq!(
+            set_mode(6., 0.),
+            Request::SetMode(RequestedMode::Mode(FlightMode::Offboard))
+        );
+        assert_eq!(
+            set_mode(5., 0.),
+            Request::SetMode(RequestedMode::Unsupported)
+        );
+        assert_eq!(
+            decode(&cmd(400, [1., 21196., 0., 0., 0., 0., 0.]), &ctx()),
+            Request::Arm { force: true }
+        );
+        assert_eq!(
+            decode(&cmd(400, [0., 0., 0., 0., 0., 0., 0.]), &ctx()),
+            Request::Disarm { force: false }
+        );
+        assert!(matches!(
+            decode(&cmd(400, [f32::NAN; 7]), &ctx()),
+            Request::Invalid(_)
+        ));
         assert_eq!(decode(&cmd(31_337, [0.; 7]), &ctx()), Request::Unsupported);
-        assert_eq!(decode(&cmd(520, [1., 0., 0., 0., 0., 0., 0.]), &ctx()), Request::RequestMessage(148));
+        assert_eq!(
+            decode(&cmd(520, [1., 0., 0., 0., 0., 0., 0.]), &ctx()),
+            Request::RequestMessage(148)
+        );
     }
 
     #[test]
@@ -246,7 +328,15 @@ mod tests {
         let mut c = cmd(192, [-1., 1., 0., f32::NAN, 0., 0., 498.0]);
         c.x_int = Some((470_000_900, 80_000_000));
         c.frame = 5;
-        let Request::Reposition { lat_lon: Some((lat, _)), height: Some(h), yaw: None, speed: None } = decode(&c, &ctx()) else { panic!() };
+        let Request::Reposition {
+            lat_lon: Some((lat, _)),
+            height: Some(h),
+            yaw: None,
+            speed: None,
+        } = decode(&c, &ctx())
+        else {
+            panic!()
+        };
         assert!((lat - 47.00009).abs() < 1e-9 && (h - 10.0).abs() < 1e-4);
     }
 }

@@ -62,8 +62,13 @@ pub fn q_wb_from_ned_frd(q: [f32; 4]) -> Option<UnitQuaternion<f64>> {
 /// ZYX Euler angles (roll, pitch, yaw) of R_ned_frd, rad, as ATTITUDE reports them.
 pub fn euler_ned(q_wb: &UnitQuaternion<f64>) -> (f32, f32, f32) {
     let q = quat_ned_frd(q_wb);
-    let (r, p, y) = UnitQuaternion::from_quaternion(Quaternion::new(q[0] as f64, q[1] as f64, q[2] as f64, q[3] as f64))
-        .euler_angles();
+    let (r, p, y) = UnitQuaternion::from_quaternion(Quaternion::new(
+        q[0] as f64,
+        q[1] as f64,
+        q[2] as f64,
+        q[3] as f64,
+    ))
+    .euler_angles();
     (r as f32, p as f32, y as f32)
 }
 
@@ -77,7 +82,11 @@ pub fn q_wb_from_euler_ned(roll: f64, pitch: f64, yaw: f64) -> UnitQuaternion<f6
 /// Wraps an angle to (-pi, pi].
 pub fn wrap_pi(a: f64) -> f64 {
     let w = a.rem_euclid(std::f64::consts::TAU);
-    if w > std::f64::consts::PI { w - std::f64::consts::TAU } else { w }
+    if w > std::f64::consts::PI {
+        w - std::f64::consts::TAU
+    } else {
+        w
+    }
 }
 
 /// Heading about W z (counter-clockwise, rad) -> NED yaw (clockwise from North, rad, (-pi, pi]).
@@ -109,7 +118,9 @@ pub fn heading_deg(q_wb: &UnitQuaternion<f64>) -> i16 {
 
 /// Yaw about W z (rad) from a MAVLink NED yaw in degrees (mission items); NaN -> None.
 pub fn yaw_world_from_ned_deg(yaw_deg: f32) -> Option<f64> {
-    yaw_deg.is_finite().then(|| yaw_world_from_ned((yaw_deg as f64).to_radians()))
+    yaw_deg
+        .is_finite()
+        .then(|| yaw_world_from_ned((yaw_deg as f64).to_radians()))
 }
 
 /// NED yaw in degrees from a W heading (for mission download).
@@ -144,7 +155,9 @@ pub fn ca(current_a: f64) -> i16 {
 
 /// V -> mV for one cell entry (0xFFFF means "no cell").
 pub fn mv(voltage_v: f64) -> u16 {
-    (voltage_v * 1000.0).round().clamp(0.0, (u16::MAX - 1) as f64) as u16
+    (voltage_v * 1000.0)
+        .round()
+        .clamp(0.0, (u16::MAX - 1) as f64) as u16
 }
 
 /// Coulombs consumed (A s) -> mAh.
@@ -163,7 +176,11 @@ pub fn interval_us(period_s: f64) -> i32 {
 }
 
 fn sat_i32(x: f64) -> i32 {
-    if x.is_nan() { 0 } else { x.round().clamp(i32::MIN as f64, i32::MAX as f64) as i32 }
+    if x.is_nan() {
+        0
+    } else {
+        x.round().clamp(i32::MIN as f64, i32::MAX as f64) as i32
+    }
 }
 
 /// Home: the origin of W on the Earth. W is a local tangent plane (flat earth) at home,
@@ -204,7 +221,8 @@ impl GeoFrame {
         let north = p_w.x;
         let east = -p_w.y;
         let lat = self.lat_deg + (north / EARTH_RADIUS_M).to_degrees();
-        let lon = self.lon_deg + (east / (EARTH_RADIUS_M * self.lat_deg.to_radians().cos())).to_degrees();
+        let lon =
+            self.lon_deg + (east / (EARTH_RADIUS_M * self.lat_deg.to_radians().cos())).to_degrees();
         (lat, lon)
     }
 
@@ -215,7 +233,9 @@ impl GeoFrame {
             return None;
         }
         let north = (lat_deg - self.lat_deg).to_radians() * EARTH_RADIUS_M;
-        let east = (lon_deg - self.lon_deg).to_radians() * EARTH_RADIUS_M * self.lat_deg.to_radians().cos();
+        let east = (lon_deg - self.lon_deg).to_radians()
+            * EARTH_RADIUS_M
+            * self.lat_deg.to_radians().cos();
         Some(Vec3::new(north, -east, height_above_home_m))
     }
 
@@ -248,7 +268,10 @@ mod tests {
     #[test]
     fn north_west_up_map_to_ned() {
         assert_eq!(ned_from_world(&Vec3::new(10.0, 0.0, 0.0)), [10.0, 0.0, 0.0]);
-        assert_eq!(ned_from_world(&Vec3::new(0.0, 10.0, 0.0)), [0.0, -10.0, 0.0]);
+        assert_eq!(
+            ned_from_world(&Vec3::new(0.0, 10.0, 0.0)),
+            [0.0, -10.0, 0.0]
+        );
         // a climb is a negative NED vz
         assert_eq!(ned_from_world(&Vec3::new(0.0, 0.0, 2.0))[2], -2.0);
     }
@@ -267,11 +290,17 @@ mod tests {
         // M R_x(a) M = R_x(a): a roll about the forward axis keeps its sign (right side down).
         let q = UnitQuaternion::from_euler_angles(10f64.to_radians(), 0.0, 0.0);
         let (roll, pitch, _) = euler_ned(&q);
-        assert!((roll as f64 - 10f64.to_radians()).abs() < 1e-6, "roll {roll}");
+        assert!(
+            (roll as f64 - 10f64.to_radians()).abs() < 1e-6,
+            "roll {roll}"
+        );
         assert!(pitch.abs() < 1e-6);
         let q = UnitQuaternion::from_euler_angles(0.0, 10f64.to_radians(), 0.0);
         let (_, pitch, _) = euler_ned(&q);
-        assert!((pitch as f64 + 10f64.to_radians()).abs() < 1e-6, "pitch {pitch}");
+        assert!(
+            (pitch as f64 + 10f64.to_radians()).abs() < 1e-6,
+            "pitch {pitch}"
+        );
     }
 
     #[test]
@@ -287,9 +316,16 @@ mod tests {
 
     #[test]
     fn home_is_the_origin_and_north_raises_latitude() {
-        let g = GeoFrame { lat_deg: 47.397742, lon_deg: 8.545594, alt_amsl_m: 488.0 };
+        let g = GeoFrame {
+            lat_deg: 47.397742,
+            lon_deg: 8.545594,
+            alt_amsl_m: 488.0,
+        };
         let h = g.to_global(&Vec3::zeros());
-        assert_eq!((h.lat_e7, h.lon_e7, h.alt_mm, h.relative_alt_mm), (473977420, 85455940, 488000, 0));
+        assert_eq!(
+            (h.lat_e7, h.lon_e7, h.alt_mm, h.relative_alt_mm),
+            (473977420, 85455940, 488000, 0)
+        );
         let n = g.to_global(&Vec3::new(100.0, 0.0, 5.0));
         assert!(n.lat_e7 > h.lat_e7 && n.lon_e7 == h.lon_e7 && n.relative_alt_mm == 5000);
         let w = g.to_global(&Vec3::new(0.0, 100.0, 0.0));

@@ -1,8 +1,8 @@
 //! Who the vehicle says it is: the one place that builds our MavHeader, HEARTBEAT and
 //! AUTOPILOT_VERSION, and the PX4 custom-mode encoding (spec sec. 1, 2.3, 4).
 
-use mavlink::dialects::common::*;
 use mavlink::MavHeader;
+use mavlink::dialects::common::*;
 
 use crate::autopilot::FlightMode;
 
@@ -25,7 +25,11 @@ pub const FLIGHT_SW_VERSION: u32 = 0x010F_00FF;
 
 /// Our header for sequence number `seq`. Never `MavHeader::default()`: sysid 255 is a GCS.
 pub fn header(system_id: u8, sequence: u8) -> MavHeader {
-    MavHeader { system_id: system_id as u32, component_id: AUTOPILOT_COMPID, sequence }
+    MavHeader {
+        system_id: system_id as u32,
+        component_id: AUTOPILOT_COMPID,
+        sequence,
+    }
 }
 
 /// custom_mode = main << 16 | sub << 24.
@@ -67,7 +71,10 @@ pub fn mode_from_px4(main: u8, sub: u8) -> RequestedMode {
 
 /// Decodes the uint32 custom_mode of SET_MODE.
 pub fn mode_from_custom(custom_mode: u32) -> RequestedMode {
-    mode_from_px4(((custom_mode >> 16) & 0xFF) as u8, ((custom_mode >> 24) & 0xFF) as u8)
+    mode_from_px4(
+        ((custom_mode >> 16) & 0xFF) as u8,
+        ((custom_mode >> 24) & 0xFF) as u8,
+    )
 }
 
 pub fn heartbeat(mode: FlightMode, armed: bool, flying: bool) -> MavMessage {
@@ -82,7 +89,11 @@ pub fn heartbeat(mode: FlightMode, armed: bool, flying: bool) -> MavMessage {
         mavtype: MavType::MAV_TYPE_HEXAROTOR,
         autopilot: MavAutopilot::MAV_AUTOPILOT_PX4,
         base_mode: base,
-        system_status: if flying { MavState::MAV_STATE_ACTIVE } else { MavState::MAV_STATE_STANDBY },
+        system_status: if flying {
+            MavState::MAV_STATE_ACTIVE
+        } else {
+            MavState::MAV_STATE_STANDBY
+        },
         mavlink_version: 3,
     })
 }
@@ -128,7 +139,12 @@ mod tests {
         assert_eq!(custom_mode(FlightMode::Takeoff), 33_816_576);
         assert_eq!(custom_mode(FlightMode::Offboard), 393_216);
         assert_eq!(custom_mode(FlightMode::Posctl), 196_608);
-        for m in [FlightMode::Hold, FlightMode::Mission, FlightMode::Offboard, FlightMode::Land] {
+        for m in [
+            FlightMode::Hold,
+            FlightMode::Mission,
+            FlightMode::Offboard,
+            FlightMode::Land,
+        ] {
             assert_eq!(mode_from_custom(custom_mode(m)), RequestedMode::Mode(m));
         }
         assert_eq!(mode_from_px4(1, 0), RequestedMode::Unsupported);

@@ -25,12 +25,22 @@ const DOWNLOAD_IDLE_S: f64 = 10.0;
 #[derive(Clone, Debug, PartialEq)]
 enum Transfer {
     Idle,
-    Receiving { peer: Peer, count: u16, items: Vec<MISSION_ITEM_INT_DATA>, last_request: SimTime, retries: u32 },
-    Sending { peer: Peer, last_activity: SimTime },
+    Receiving {
+        peer: Peer,
+        count: u16,
+        items: Vec<MISSION_ITEM_INT_DATA>,
+        last_request: SimTime,
+        retries: u32,
+    },
+    Sending {
+        peer: Peer,
+        last_activity: SimTime,
+    },
 }
 
-/// What the protocol wants done.
+/// What the protocol wants done. Short-lived, so the large variant is not boxed.
 #[derive(Clone, Debug, PartialEq)]
+#[allow(clippy::large_enum_variant)]
 pub enum MissionOut {
     /// Send this to the peer's link.
     Send(usize, MavMessage),
@@ -86,7 +96,11 @@ const MISSION: MavMissionType = MavMissionType::MAV_MISSION_TYPE_MISSION;
 
 impl MissionProto {
     pub fn new() -> MissionProto {
-        MissionProto { items: Vec::new(), transfer: Transfer::Idle, failed_uploads: 0 }
+        MissionProto {
+            items: Vec::new(),
+            transfer: Transfer::Idle,
+            failed_uploads: 0,
+        }
     }
 
     /// The accepted mission.
@@ -104,21 +118,49 @@ impl MissionProto {
     }
 
     /// Handles one message from `peer`; `current` is the autopilot's current item (for download).
-    pub fn handle(&mut self, peer: Peer, msg: &MavMessage, now: SimTime, current: u16, validate: Validator) -> Vec<MissionOut> {
+    pub fn handle(
+        &mut self,
+        peer: Peer,
+        msg: &MavMessage,
+        now: SimTime,
+        current: u16,
+        validate: Validator,
+    ) -> Vec<MissionOut> {
         match msg {
             MavMessage::MISSION_COUNT(c) => self.on_count(peer, c, now),
             MavMessage::MISSION_ITEM_INT(item) => self.on_item(peer, item, now, validate),
-            MavMessage::MISSION_ITEM(m) => vec![ack(&peer, MavMissionResult::MAV_MISSION_UNSUPPORTED, m.mission_type)],
+            MavMessage::MISSION_ITEM(m) => vec![ack(
+                &peer,
+                MavMissionResult::MAV_MISSION_UNSUPPORTED,
+                m.mission_type,
+            )],
             MavMessage::MISSION_REQUEST_LIST(r) => self.on_request_list(peer, r.mission_type, now),
-            MavMessage::MISSION_REQUEST_INT(r) => self.on_request_item(peer, r.seq, r.mission_type, now, current),
-            MavMessage::MISSION_REQUEST(r) => vec![ack(&peer, MavMissionResult::MAV_MISSION_UNSUPPORTED, r.mission_type)],
+            MavMessage::MISSION_REQUEST_INT(r) => {
+                self.on_request_item(peer, r.seq, r.mission_type, now, current)
+            }
+            MavMessage::MISSION_REQUEST(r) => vec![ack(
+                &peer,
+                MavMissionResult::MAV_MISSION_UNSUPPORTED,
+                r.mission_type,
+            )],
             MavMessage::MISSION_CLEAR_ALL(c) => {
                 if c.mission_type == MISSION {
                     self.transfer = Transfer::Idle;
                     self.items.clear();
-                    vec![MissionOut::Replace(Vec::new()), ack(&peer, MavMissionResult::MAV_MISSION_ACCEPTED, c.mission_type)]
+                    vec![
+                        MissionOut::Replace(Vec::new()),
+                        ack(
+                            &peer,
+                            MavMissionResult::MAV_MISSION_ACCEPTED,
+                            c.mission_type,
+                        ),
+                    ]
                 } else {
-                    vec![ack(&peer, MavMissionResult::MAV_MISSION_ACCEPTED, c.mission_type)]
+                    vec![ack(
+                        &peer,
+                        MavMissionResult::MAV_MISSION_ACCEPTED,
+                        c.mission_type,
+                    )]
                 }
             }
             MavMessage::MISSION_ACK(_) => {
@@ -138,25 +180,55 @@ impl MissionProto {
 
     fn on_count(&mut self, peer: Peer, c: &MISSION_COUNT_DATA, now: SimTime) -> Vec<MissionOut> {
         if c.mission_type != MISSION {
-            return vec![ack(&peer, MavMissionResult::MAV_MISSION_UNSUPPORTED, c.mission_type)];
+            return vec![ack(
+                &peer,
+                MavMissionResult::MAV_MISSION_UNSUPPORTED,
+                c.mission_type,
+            )];
         }
         if c.count == 0 {
             self.transfer = Transfer::Idle;
             self.items.clear();
-            return vec![MissionOut::Replace(Vec::new()), ack(&peer, MavMissionResult::MAV_MISSION_ACCEPTED, MISSION)];
+            return vec![
+                MissionOut::Replace(Vec::new()),
+                ack(&peer, MavMissionResult::MAV_MISSION_ACCEPTED, MISSION),
+            ];
         }
         if c.count > 1000 {
             return vec![ack(&peer, MavMissionResult::MAV_MISSION_NO_SPACE, MISSION)];
         }
-        self.transfer = Transfer::Receiving { peer, count: c.count, items: Vec::new(), last_request: now, retries: 0 };
+        self.transfer = Transfer::Receiving {
+            peer,
+            count: c.count,
+            items: Vec::new(),
+            last_request: now,
+            retries: 0,
+        };
         vec![request(&peer, 0)]
     }
 
-    fn on_item(&mut self, peer: Peer, item: &MISSION_ITEM_INT_DATA, now: SimTime, validate: Validator) -> Vec<MissionOut> {
+    fn on_item(
+        &mut self,
+        peer: Peer,
+        item: &MISSION_ITEM_INT_DATA,
+        now: SimTime,
+        validate: Validator,
+    ) -> Vec<MissionOut> {
         if item.mission_type != MISSION {
-            return vec![ack(&peer, MavMissionResult::MAV_MISSION_UNSUPPORTED, item.mission_type)];
+            return vec![ack(
+                &peer,
+                MavMissionResult::MAV_MISSION_UNSUPPORTED,
+                item.mission_type,
+            )];
         }
-        let Transfer::Receiving { peer: p, count, items, last_request, retries } = &mut self.transfer else {
+        let Transfer::Receiving {
+            peer: p,
+            count,
+            items,
+            last_request,
+            retries,
+        } = &mut self.transfer
+        else {
             tracing::debug!(seq = item.seq, "MISSION_ITEM_INT outside an upload dropped");
             return Vec::new();
         };
@@ -182,16 +254,31 @@ impl MissionProto {
             let mission = std::mem::take(items);
             self.items = mission.clone();
             self.transfer = Transfer::Idle;
-            vec![MissionOut::Replace(mission), ack(&peer, MavMissionResult::MAV_MISSION_ACCEPTED, MISSION)]
+            vec![
+                MissionOut::Replace(mission),
+                ack(&peer, MavMissionResult::MAV_MISSION_ACCEPTED, MISSION),
+            ]
         } else {
             vec![request(&peer, next + 1)]
         }
     }
 
-    fn on_request_list(&mut self, peer: Peer, mission_type: MavMissionType, now: SimTime) -> Vec<MissionOut> {
-        let count = if mission_type == MISSION { self.items.len() as u16 } else { 0 };
+    fn on_request_list(
+        &mut self,
+        peer: Peer,
+        mission_type: MavMissionType,
+        now: SimTime,
+    ) -> Vec<MissionOut> {
+        let count = if mission_type == MISSION {
+            self.items.len() as u16
+        } else {
+            0
+        };
         if mission_type == MISSION && count > 0 {
-            self.transfer = Transfer::Sending { peer, last_activity: now };
+            self.transfer = Transfer::Sending {
+                peer,
+                last_activity: now,
+            };
         }
         vec![MissionOut::Send(
             peer.link,
@@ -205,12 +292,27 @@ impl MissionProto {
         )]
     }
 
-    fn on_request_item(&mut self, peer: Peer, seq: u16, mission_type: MavMissionType, now: SimTime, current: u16) -> Vec<MissionOut> {
+    fn on_request_item(
+        &mut self,
+        peer: Peer,
+        seq: u16,
+        mission_type: MavMissionType,
+        now: SimTime,
+        current: u16,
+    ) -> Vec<MissionOut> {
         if mission_type != MISSION {
-            return vec![ack(&peer, MavMissionResult::MAV_MISSION_UNSUPPORTED, mission_type)];
+            return vec![ack(
+                &peer,
+                MavMissionResult::MAV_MISSION_UNSUPPORTED,
+                mission_type,
+            )];
         }
         let Some(item) = self.items.get(seq as usize) else {
-            return vec![ack(&peer, MavMissionResult::MAV_MISSION_INVALID_SEQUENCE, MISSION)];
+            return vec![ack(
+                &peer,
+                MavMissionResult::MAV_MISSION_INVALID_SEQUENCE,
+                MISSION,
+            )];
         };
         if let Transfer::Sending { last_activity, .. } = &mut self.transfer {
             *last_activity = now;
@@ -220,7 +322,10 @@ impl MissionProto {
         out.target_component = peer.component_id;
         out.seq = seq;
         out.current = u8::from(seq == current);
-        vec![MissionOut::Send(peer.link, MavMessage::MISSION_ITEM_INT(out))]
+        vec![MissionOut::Send(
+            peer.link,
+            MavMessage::MISSION_ITEM_INT(out),
+        )]
     }
 
     /// Retries and timeouts. Call once per tick (cheap when idle).
@@ -233,7 +338,13 @@ impl MissionProto {
                 }
                 Vec::new()
             }
-            Transfer::Receiving { peer, items, last_request, retries, .. } => {
+            Transfer::Receiving {
+                peer,
+                items,
+                last_request,
+                retries,
+                ..
+            } => {
                 if now.saturating_sub(*last_request).as_secs_f64() < RETRY_AFTER_S {
                     return Vec::new();
                 }
@@ -242,7 +353,11 @@ impl MissionProto {
                     tracing::warn!("mission upload timed out");
                     self.transfer = Transfer::Idle;
                     self.failed_uploads += 1;
-                    return vec![ack(&peer, MavMissionResult::MAV_MISSION_OPERATION_CANCELLED, MISSION)];
+                    return vec![ack(
+                        &peer,
+                        MavMissionResult::MAV_MISSION_OPERATION_CANCELLED,
+                        MISSION,
+                    )];
                 }
                 *retries += 1;
                 *last_request = now;
@@ -256,7 +371,11 @@ impl MissionProto {
 mod tests {
     use super::*;
 
-    const GCS: Peer = Peer { link: 0, system_id: 255, component_id: 190 };
+    const GCS: Peer = Peer {
+        link: 0,
+        system_id: 255,
+        component_id: 190,
+    };
 
     fn ok(_: &MISSION_ITEM_INT_DATA) -> Result<(), MavMissionResult> {
         Ok(())
@@ -273,7 +392,10 @@ mod tests {
     }
 
     fn count(n: u16) -> MavMessage {
-        MavMessage::MISSION_COUNT(MISSION_COUNT_DATA { count: n, ..Default::default() })
+        MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+            count: n,
+            ..Default::default()
+        })
     }
 
     fn requested(out: &[MissionOut]) -> Option<u16> {
@@ -294,7 +416,10 @@ mod tests {
     fn upload_of_three_with_a_lost_item_is_retried_and_accepted() {
         let mut m = MissionProto::new();
         let t = SimTime::from_secs_f64;
-        assert_eq!(requested(&m.handle(GCS, &count(3), t(0.0), 0, &ok)), Some(0));
+        assert_eq!(
+            requested(&m.handle(GCS, &count(3), t(0.0), 0, &ok)),
+            Some(0)
+        );
         assert_eq!(requested(&m.handle(GCS, &item(0), t(0.1), 0, &ok)), Some(1));
         // item 1 is lost: nothing before the retry time, then the same request again
         assert!(m.tick(t(1.0)).is_empty());
@@ -304,7 +429,10 @@ mod tests {
         assert_eq!(requested(&m.handle(GCS, &item(1), t(1.9), 0, &ok)), Some(2));
         let out = m.handle(GCS, &item(2), t(2.0), 0, &ok);
         assert_eq!(acked(&out), Some(MavMissionResult::MAV_MISSION_ACCEPTED));
-        assert!(out.iter().any(|o| matches!(o, MissionOut::Replace(v) if v.len() == 3)));
+        assert!(
+            out.iter()
+                .any(|o| matches!(o, MissionOut::Replace(v) if v.len() == 3))
+        );
         assert_eq!(m.items().len(), 3);
     }
 
@@ -317,7 +445,10 @@ mod tests {
         for k in 1..=(MAX_RETRIES + 1) {
             last = m.tick(SimTime::from_secs_f64(k as f64 * (RETRY_AFTER_S + 0.01)));
         }
-        assert_eq!(acked(&last), Some(MavMissionResult::MAV_MISSION_OPERATION_CANCELLED));
+        assert_eq!(
+            acked(&last),
+            Some(MavMissionResult::MAV_MISSION_OPERATION_CANCELLED)
+        );
         assert_eq!(m.items().len(), 1);
         assert!(!m.is_receiving());
     }
@@ -327,36 +458,78 @@ mod tests {
         let mut m = MissionProto::new();
         m.handle(GCS, &count(2), SimTime::ZERO, 0, &ok);
         // an item from the future: re-request 0
-        assert_eq!(requested(&m.handle(GCS, &item(1), SimTime::ZERO, 0, &ok)), Some(0));
+        assert_eq!(
+            requested(&m.handle(GCS, &item(1), SimTime::ZERO, 0, &ok)),
+            Some(0)
+        );
         // the GCS cancels with a MISSION_ACK
-        m.handle(GCS, &MavMessage::MISSION_ACK(Default::default()), SimTime::ZERO, 0, &ok);
+        m.handle(
+            GCS,
+            &MavMessage::MISSION_ACK(Default::default()),
+            SimTime::ZERO,
+            0,
+            &ok,
+        );
         assert!(!m.is_receiving());
         assert!(m.handle(GCS, &item(0), SimTime::ZERO, 0, &ok).is_empty());
         // a validator refusing the item ends the upload with its code
         let bad = |_: &MISSION_ITEM_INT_DATA| Err(MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME);
         m.handle(GCS, &count(1), SimTime::ZERO, 0, &ok);
         let out = m.handle(GCS, &item(0), SimTime::ZERO, 0, &bad);
-        assert_eq!(acked(&out), Some(MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME));
+        assert_eq!(
+            acked(&out),
+            Some(MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME)
+        );
         assert!(m.items().is_empty());
         // fence upload and plain MISSION_ITEM are unsupported
-        let fence = MavMessage::MISSION_COUNT(MISSION_COUNT_DATA { count: 3, mission_type: MavMissionType::MAV_MISSION_TYPE_FENCE, ..Default::default() });
-        assert_eq!(acked(&m.handle(GCS, &fence, SimTime::ZERO, 0, &ok)), Some(MavMissionResult::MAV_MISSION_UNSUPPORTED));
+        let fence = MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+            count: 3,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_FENCE,
+            ..Default::default()
+        });
+        assert_eq!(
+            acked(&m.handle(GCS, &fence, SimTime::ZERO, 0, &ok)),
+            Some(MavMissionResult::MAV_MISSION_UNSUPPORTED)
+        );
         let float_item = MavMessage::MISSION_ITEM(Default::default());
-        assert_eq!(acked(&m.handle(GCS, &float_item, SimTime::ZERO, 0, &ok)), Some(MavMissionResult::MAV_MISSION_UNSUPPORTED));
+        assert_eq!(
+            acked(&m.handle(GCS, &float_item, SimTime::ZERO, 0, &ok)),
+            Some(MavMissionResult::MAV_MISSION_UNSUPPORTED)
+        );
     }
 
     #[test]
     fn download_marks_the_current_item_and_rally_has_none() {
         let mut m = MissionProto::new();
-        m.load(vec![MISSION_ITEM_INT_DATA::default(), MISSION_ITEM_INT_DATA::default()]);
+        m.load(vec![
+            MISSION_ITEM_INT_DATA::default(),
+            MISSION_ITEM_INT_DATA::default(),
+        ]);
         let list = MavMessage::MISSION_REQUEST_LIST(Default::default());
         let out = m.handle(GCS, &list, SimTime::ZERO, 1, &ok);
-        assert!(matches!(&out[0], MissionOut::Send(0, MavMessage::MISSION_COUNT(c)) if c.count == 2 && c.target_system == 255));
-        let req = |seq| MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA { seq, ..Default::default() });
+        assert!(
+            matches!(&out[0], MissionOut::Send(0, MavMessage::MISSION_COUNT(c)) if c.count == 2 && c.target_system == 255)
+        );
+        let req = |seq| {
+            MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+                seq,
+                ..Default::default()
+            })
+        };
         let out = m.handle(GCS, &req(1), SimTime::ZERO, 1, &ok);
-        assert!(matches!(&out[0], MissionOut::Send(_, MavMessage::MISSION_ITEM_INT(i)) if i.seq == 1 && i.current == 1));
-        assert_eq!(acked(&m.handle(GCS, &req(5), SimTime::ZERO, 1, &ok)), Some(MavMissionResult::MAV_MISSION_INVALID_SEQUENCE));
-        let rally = MavMessage::MISSION_REQUEST_LIST(MISSION_REQUEST_LIST_DATA { mission_type: MavMissionType::MAV_MISSION_TYPE_RALLY, ..Default::default() });
-        assert!(matches!(&m.handle(GCS, &rally, SimTime::ZERO, 1, &ok)[0], MissionOut::Send(_, MavMessage::MISSION_COUNT(c)) if c.count == 0));
+        assert!(
+            matches!(&out[0], MissionOut::Send(_, MavMessage::MISSION_ITEM_INT(i)) if i.seq == 1 && i.current == 1)
+        );
+        assert_eq!(
+            acked(&m.handle(GCS, &req(5), SimTime::ZERO, 1, &ok)),
+            Some(MavMissionResult::MAV_MISSION_INVALID_SEQUENCE)
+        );
+        let rally = MavMessage::MISSION_REQUEST_LIST(MISSION_REQUEST_LIST_DATA {
+            mission_type: MavMissionType::MAV_MISSION_TYPE_RALLY,
+            ..Default::default()
+        });
+        assert!(
+            matches!(&m.handle(GCS, &rally, SimTime::ZERO, 1, &ok)[0], MissionOut::Send(_, MavMessage::MISSION_COUNT(c)) if c.count == 0)
+        );
     }
 }

@@ -28,10 +28,24 @@ pub struct ParamSpec {
 }
 
 const fn f(name: &'static str, default: f64, min: f64, max: f64, doc: &'static str) -> ParamSpec {
-    ParamSpec { name, kind: Kind::Float, default, min, max, doc }
+    ParamSpec {
+        name,
+        kind: Kind::Float,
+        default,
+        min,
+        max,
+        doc,
+    }
 }
 const fn i(name: &'static str, default: f64, min: f64, max: f64, doc: &'static str) -> ParamSpec {
-    ParamSpec { name, kind: Kind::Int, default, min, max, doc }
+    ParamSpec {
+        name,
+        kind: Kind::Int,
+        default,
+        min,
+        max,
+        doc,
+    }
 }
 
 /// Thesis gains: K_p1..K_p3, K_w1..K_w3 per axis (eq. 4.11, 4.13). Defaults are overwritten from
@@ -46,45 +60,201 @@ const GAIN_NAMES: [[&str; 3]; 6] = [
 ];
 
 const fn gain(name: &'static str) -> ParamSpec {
-    f(name, 1.0, 0.01, 10_000.0, "thesis controller gain (eq. 4.11/4.13), 1/s^k")
+    f(
+        name,
+        1.0,
+        0.01,
+        10_000.0,
+        "thesis controller gain (eq. 4.11/4.13), 1/s^k",
+    )
 }
 
 /// The table. Order = index; never changes at run time.
 pub const TABLE: &[ParamSpec] = &[
-    f("MIS_TAKEOFF_ALT", 2.5, 0.3, 100.0, "takeoff height above home, m"),
-    f("RTL_RETURN_ALT", 5.0, 0.0, 150.0, "RTL return height above home, m"),
-    f("MPC_XY_CRUISE", 2.0, 0.1, 10.0, "horizontal cruise speed of missions and RTL, m/s"),
-    f("MPC_XY_VEL_MAX", 5.0, 0.1, 20.0, "largest horizontal speed, m/s (offboard smoothing limit)"),
+    f(
+        "MIS_TAKEOFF_ALT",
+        2.5,
+        0.3,
+        100.0,
+        "takeoff height above home, m",
+    ),
+    f(
+        "RTL_RETURN_ALT",
+        5.0,
+        0.0,
+        150.0,
+        "RTL return height above home, m",
+    ),
+    f(
+        "MPC_XY_CRUISE",
+        2.0,
+        0.1,
+        10.0,
+        "horizontal cruise speed of missions and RTL, m/s",
+    ),
+    f(
+        "MPC_XY_VEL_MAX",
+        5.0,
+        0.1,
+        20.0,
+        "largest horizontal speed, m/s (offboard smoothing limit)",
+    ),
     f("MPC_Z_VEL_MAX_UP", 1.0, 0.1, 5.0, "climb speed, m/s"),
     f("MPC_Z_VEL_MAX_DN", 0.7, 0.1, 5.0, "descent speed, m/s"),
-    f("MPC_LAND_SPEED", 0.5, 0.1, 2.0, "landing descent speed, m/s"),
-    f("MPC_ACC_HOR", 2.0, 0.5, 10.0, "acceleration limit of planned moves, m/s^2"),
-    f("MPC_YAWRAUTO_MAX", 45.0, 5.0, 360.0, "yaw rate in auto modes, deg/s"),
-    f("NAV_ACC_RAD", 0.5, 0.05, 200.0, "default waypoint acceptance radius, m"),
-    f("COM_DISARM_LAND", 2.0, -1.0, 20.0, "auto-disarm after landing, s (<= 0: off)"),
-    f("COM_DISARM_PRFLT", 10.0, -1.0, 30.0, "auto-disarm without takeoff, s (<= 0: off)"),
-    f("COM_OF_LOSS_T", 1.0, 0.0, 60.0, "offboard loss timeout before HOLD, s"),
-    f("BAT1_CAPACITY", 5000.0, 1.0, 100_000.0, "battery capacity, mAh"),
+    f(
+        "MPC_LAND_SPEED",
+        0.5,
+        0.1,
+        2.0,
+        "landing descent speed, m/s",
+    ),
+    f(
+        "MPC_ACC_HOR",
+        2.0,
+        0.5,
+        10.0,
+        "acceleration limit of planned moves, m/s^2",
+    ),
+    f(
+        "MPC_YAWRAUTO_MAX",
+        45.0,
+        5.0,
+        360.0,
+        "yaw rate in auto modes, deg/s",
+    ),
+    f(
+        "NAV_ACC_RAD",
+        0.5,
+        0.05,
+        200.0,
+        "default waypoint acceptance radius, m",
+    ),
+    f(
+        "COM_DISARM_LAND",
+        2.0,
+        -1.0,
+        20.0,
+        "auto-disarm after landing, s (<= 0: off)",
+    ),
+    f(
+        "COM_DISARM_PRFLT",
+        10.0,
+        -1.0,
+        30.0,
+        "auto-disarm without takeoff, s (<= 0: off)",
+    ),
+    f(
+        "COM_OF_LOSS_T",
+        1.0,
+        0.0,
+        60.0,
+        "offboard loss timeout before HOLD, s",
+    ),
+    f(
+        "BAT1_CAPACITY",
+        5000.0,
+        1.0,
+        100_000.0,
+        "battery capacity, mAh",
+    ),
     f("BAT1_V_CHARGED", 4.2, 3.0, 5.0, "cell voltage when full, V"),
     f("BAT1_V_EMPTY", 3.5, 2.5, 4.0, "cell voltage when empty, V"),
-    f("BAT1_R_INTERNAL", 0.005, 0.0, 0.2, "internal resistance, Ohm"),
-    f("BAT_LOW_THR", 0.15, 0.12, 0.5, "low battery warning threshold, fraction"),
+    f(
+        "BAT1_R_INTERNAL",
+        0.005,
+        0.0,
+        0.2,
+        "internal resistance, Ohm",
+    ),
+    f(
+        "BAT_LOW_THR",
+        0.15,
+        0.12,
+        0.5,
+        "low battery warning threshold, fraction",
+    ),
     i("BAT1_N_CELLS", 4.0, 1.0, 16.0, "cells in series"),
-    i("MAV_SYS_ID", 1.0, 1.0, 250.0, "MAVLink system id (takes effect on restart)"),
-    i("MAV_TYPE", 13.0, 13.0, 13.0, "MAV_TYPE_HEXAROTOR (read only)"),
-    i("SYS_AUTOSTART", 6001.0, 6001.0, 6001.0, "airframe: generic hexarotor x (read only)"),
-    i("SYS_HITL", 0.0, 0.0, 0.0, "hardware in the loop: off (read only)"),
-    f("TS_OFF_W", 3.0, 0.5, 10.0, "offboard setpoint smoothing bandwidth, rad/s"),
-    gain("TS_KP1_X"), gain("TS_KP1_Y"), gain("TS_KP1_Z"),
-    gain("TS_KP2_X"), gain("TS_KP2_Y"), gain("TS_KP2_Z"),
-    gain("TS_KP3_X"), gain("TS_KP3_Y"), gain("TS_KP3_Z"),
-    gain("TS_KW1_X"), gain("TS_KW1_Y"), gain("TS_KW1_Z"),
-    gain("TS_KW2_X"), gain("TS_KW2_Y"), gain("TS_KW2_Z"),
-    gain("TS_KW3_X"), gain("TS_KW3_Y"), gain("TS_KW3_Z"),
-    f("TS_KH1", 1.0, 1e-6, 1e6, "cost weight below Omega_rest (eq. 4.15)"),
-    f("TS_KH2", 1.0, 1e-6, 1e6, "cost weight above Omega_rest (eq. 4.15)"),
-    f("TS_OMEGA_MIN", 3.0, 0.0, 80.0, "w_min, rad/s (Omega_min = w_min^2)"),
-    f("TS_KH_STEP", 3.0, 0.0, 1e3, "k_H, null-space gradient step (eq. 4.19)"),
+    i(
+        "MAV_SYS_ID",
+        1.0,
+        1.0,
+        250.0,
+        "MAVLink system id (takes effect on restart)",
+    ),
+    i(
+        "MAV_TYPE",
+        13.0,
+        13.0,
+        13.0,
+        "MAV_TYPE_HEXAROTOR (read only)",
+    ),
+    i(
+        "SYS_AUTOSTART",
+        6001.0,
+        6001.0,
+        6001.0,
+        "airframe: generic hexarotor x (read only)",
+    ),
+    i(
+        "SYS_HITL",
+        0.0,
+        0.0,
+        0.0,
+        "hardware in the loop: off (read only)",
+    ),
+    f(
+        "TS_OFF_W",
+        3.0,
+        0.5,
+        10.0,
+        "offboard setpoint smoothing bandwidth, rad/s",
+    ),
+    gain("TS_KP1_X"),
+    gain("TS_KP1_Y"),
+    gain("TS_KP1_Z"),
+    gain("TS_KP2_X"),
+    gain("TS_KP2_Y"),
+    gain("TS_KP2_Z"),
+    gain("TS_KP3_X"),
+    gain("TS_KP3_Y"),
+    gain("TS_KP3_Z"),
+    gain("TS_KW1_X"),
+    gain("TS_KW1_Y"),
+    gain("TS_KW1_Z"),
+    gain("TS_KW2_X"),
+    gain("TS_KW2_Y"),
+    gain("TS_KW2_Z"),
+    gain("TS_KW3_X"),
+    gain("TS_KW3_Y"),
+    gain("TS_KW3_Z"),
+    f(
+        "TS_KH1",
+        1.0,
+        1e-6,
+        1e6,
+        "cost weight below Omega_rest (eq. 4.15)",
+    ),
+    f(
+        "TS_KH2",
+        1.0,
+        1e-6,
+        1e6,
+        "cost weight above Omega_rest (eq. 4.15)",
+    ),
+    f(
+        "TS_OMEGA_MIN",
+        3.0,
+        0.0,
+        80.0,
+        "w_min, rad/s (Omega_min = w_min^2)",
+    ),
+    f(
+        "TS_KH_STEP",
+        3.0,
+        0.0,
+        1e3,
+        "k_H, null-space gradient step (eq. 4.19)",
+    ),
 ];
 
 /// The live values of [`TABLE`].
@@ -109,8 +279,12 @@ pub fn index_of(name: &str) -> Option<usize> {
 impl Params {
     /// Defaults, with the controller gains and sysid taken from the running configuration.
     pub fn new(gains: &ControllerConfig, system_id: u8) -> Params {
-        let mut p = Params { values: TABLE.iter().map(|s| s.default).collect() };
-        let sets = [gains.k_p1, gains.k_p2, gains.k_p3, gains.k_w1, gains.k_w2, gains.k_w3];
+        let mut p = Params {
+            values: TABLE.iter().map(|s| s.default).collect(),
+        };
+        let sets = [
+            gains.k_p1, gains.k_p2, gains.k_p3, gains.k_w1, gains.k_w2, gains.k_w3,
+        ];
         for (names, values) in GAIN_NAMES.iter().zip(sets) {
             for (name, v) in names.iter().zip(values) {
                 p.put(name, v);
@@ -145,9 +319,16 @@ impl Params {
         if !value.is_finite() {
             return Err(SetError::NotFinite);
         }
-        let value = if spec.kind == Kind::Int { value.round() } else { value };
+        let value = if spec.kind == Kind::Int {
+            value.round()
+        } else {
+            value
+        };
         if value < spec.min || value > spec.max {
-            return Err(SetError::OutOfRange { min: spec.min, max: spec.max });
+            return Err(SetError::OutOfRange {
+                min: spec.min,
+                max: spec.max,
+            });
         }
         let old = self.values[index];
         self.values[index] = value;
@@ -165,10 +346,16 @@ impl Params {
     /// s^3 + k1 s^2 + k2 s + k3 is Hurwitz iff k1 k2 > k3 (all positive, checked by range).
     fn unstable_gains(&self) -> Option<String> {
         for (group, k) in [("TS_KP", 0), ("TS_KW", 3)] {
-            let (k1, k2, k3) = (self.vec3(&GAIN_NAMES[k]), self.vec3(&GAIN_NAMES[k + 1]), self.vec3(&GAIN_NAMES[k + 2]));
+            let (k1, k2, k3) = (
+                self.vec3(&GAIN_NAMES[k]),
+                self.vec3(&GAIN_NAMES[k + 1]),
+                self.vec3(&GAIN_NAMES[k + 2]),
+            );
             for axis in 0..3 {
                 if k1[axis] * k2[axis] <= k3[axis] {
-                    return Some(format!("{group}1*{group}2 must exceed {group}3 on axis {axis}"));
+                    return Some(format!(
+                        "{group}1*{group}2 must exceed {group}3 on axis {axis}"
+                    ));
                 }
             }
         }
@@ -216,7 +403,10 @@ impl Params {
         let v = self.values[i];
         let (param_value, param_type) = match spec.kind {
             Kind::Float => (v as f32, MavParamType::MAV_PARAM_TYPE_REAL32),
-            Kind::Int => (f32::from_bits(v as i32 as u32), MavParamType::MAV_PARAM_TYPE_INT32),
+            Kind::Int => (
+                f32::from_bits(v as i32 as u32),
+                MavParamType::MAV_PARAM_TYPE_INT32,
+            ),
         };
         Some(MavMessage::PARAM_VALUE(PARAM_VALUE_DATA {
             param_value,
@@ -248,8 +438,9 @@ pub fn id_str(id: &mavlink::types::CharArray<16>) -> String {
     String::from_utf8_lossy(&bytes[..end]).into_owned()
 }
 
-/// Replies of the PARAM protocol.
+/// Replies of the PARAM protocol. Short-lived, so the large variant is not boxed.
 #[derive(Debug, PartialEq)]
+#[allow(clippy::large_enum_variant)]
 pub enum ParamReply {
     /// To the asking link.
     ToSender(Vec<MavMessage>),
@@ -261,15 +452,25 @@ pub enum ParamReply {
 /// Handles PARAM_REQUEST_LIST / _READ / PARAM_SET. `changed` is set when a value changed.
 pub fn handle(params: &mut Params, msg: &MavMessage, changed: &mut bool) -> ParamReply {
     match msg {
-        MavMessage::PARAM_REQUEST_LIST(_) => {
-            ParamReply::ToSender((0..params.count()).filter_map(|i| params.value_message(i)).collect())
-        }
+        MavMessage::PARAM_REQUEST_LIST(_) => ParamReply::ToSender(
+            (0..params.count())
+                .filter_map(|i| params.value_message(i))
+                .collect(),
+        ),
         MavMessage::PARAM_REQUEST_READ(r) => {
-            let index = if r.param_index >= 0 { Some(r.param_index as usize) } else { index_of(&id_str(&r.param_id)) };
+            let index = if r.param_index >= 0 {
+                Some(r.param_index as usize)
+            } else {
+                index_of(&id_str(&r.param_id))
+            };
             match index.and_then(|i| params.value_message(i)) {
                 Some(m) => ParamReply::ToSender(vec![m]),
                 None => {
-                    tracing::debug!(name = id_str(&r.param_id), index = r.param_index, "PARAM_REQUEST_READ for an unknown param");
+                    tracing::debug!(
+                        name = id_str(&r.param_id),
+                        index = r.param_index,
+                        "PARAM_REQUEST_READ for an unknown param"
+                    );
                     ParamReply::None
                 }
             }
@@ -307,7 +508,13 @@ mod tests {
     }
 
     fn set_msg(name: &str, value: f32, t: MavParamType) -> MavMessage {
-        MavMessage::PARAM_SET(PARAM_SET_DATA { param_value: value, target_system: 1, target_component: 1, param_id: name.into(), param_type: t })
+        MavMessage::PARAM_SET(PARAM_SET_DATA {
+            param_value: value,
+            target_system: 1,
+            target_component: 1,
+            param_id: name.into(),
+            param_type: t,
+        })
     }
 
     #[test]
@@ -324,36 +531,95 @@ mod tests {
     #[test]
     fn list_sends_every_index_with_a_constant_count() {
         let mut p = params();
-        let ParamReply::ToSender(all) = handle(&mut p, &MavMessage::PARAM_REQUEST_LIST(Default::default()), &mut false) else { panic!() };
+        let ParamReply::ToSender(all) = handle(
+            &mut p,
+            &MavMessage::PARAM_REQUEST_LIST(Default::default()),
+            &mut false,
+        ) else {
+            panic!()
+        };
         assert_eq!(all.len(), TABLE.len());
         for (i, m) in all.iter().enumerate() {
-            let MavMessage::PARAM_VALUE(v) = m else { panic!() };
-            assert_eq!((v.param_index as usize, v.param_count as usize), (i, TABLE.len()));
+            let MavMessage::PARAM_VALUE(v) = m else {
+                panic!()
+            };
+            assert_eq!(
+                (v.param_index as usize, v.param_count as usize),
+                (i, TABLE.len())
+            );
         }
     }
 
     #[test]
     fn ints_are_bytewise_and_sets_echo_or_refuse() {
         let mut p = params();
-        let read = MavMessage::PARAM_REQUEST_READ(PARAM_REQUEST_READ_DATA { param_index: -1, param_id: "MAV_TYPE".into(), ..Default::default() });
-        let ParamReply::ToSender(v) = handle(&mut p, &read, &mut false) else { panic!() };
-        let MavMessage::PARAM_VALUE(v) = &v[0] else { panic!() };
+        let read = MavMessage::PARAM_REQUEST_READ(PARAM_REQUEST_READ_DATA {
+            param_index: -1,
+            param_id: "MAV_TYPE".into(),
+            ..Default::default()
+        });
+        let ParamReply::ToSender(v) = handle(&mut p, &read, &mut false) else {
+            panic!()
+        };
+        let MavMessage::PARAM_VALUE(v) = &v[0] else {
+            panic!()
+        };
         assert_eq!(v.param_value.to_bits(), 13);
         assert_eq!(v.param_type, MavParamType::MAV_PARAM_TYPE_INT32);
 
         let mut changed = false;
-        let r = handle(&mut p, &set_msg("MIS_TAKEOFF_ALT", 4.0, MavParamType::MAV_PARAM_TYPE_REAL32), &mut changed);
-        assert!(changed && matches!(r, ParamReply::ToAll(MavMessage::PARAM_VALUE(ref v), None) if v.param_value == 4.0));
+        let r = handle(
+            &mut p,
+            &set_msg("MIS_TAKEOFF_ALT", 4.0, MavParamType::MAV_PARAM_TYPE_REAL32),
+            &mut changed,
+        );
+        assert!(
+            changed
+                && matches!(r, ParamReply::ToAll(MavMessage::PARAM_VALUE(ref v), None) if v.param_value == 4.0)
+        );
         assert_eq!(p.autopilot().takeoff_alt_m, 4.0);
 
         let mut changed = false;
-        let r = handle(&mut p, &set_msg("MIS_TAKEOFF_ALT", 1000.0, MavParamType::MAV_PARAM_TYPE_REAL32), &mut changed);
-        assert!(!changed && matches!(r, ParamReply::ToAll(MavMessage::PARAM_VALUE(ref v), Some(_)) if v.param_value == 4.0));
-        let r = handle(&mut p, &set_msg("TS_KP3_X", 5000.0, MavParamType::MAV_PARAM_TYPE_REAL32), &mut changed);
-        assert!(matches!(r, ParamReply::ToAll(_, Some(ref w)) if w.contains("Unstable")), "{r:?}");
-        let r = handle(&mut p, &set_msg("BAT1_N_CELLS", f32::from_bits(6), MavParamType::MAV_PARAM_TYPE_INT32), &mut changed);
+        let r = handle(
+            &mut p,
+            &set_msg(
+                "MIS_TAKEOFF_ALT",
+                1000.0,
+                MavParamType::MAV_PARAM_TYPE_REAL32,
+            ),
+            &mut changed,
+        );
+        assert!(
+            !changed
+                && matches!(r, ParamReply::ToAll(MavMessage::PARAM_VALUE(ref v), Some(_)) if v.param_value == 4.0)
+        );
+        let r = handle(
+            &mut p,
+            &set_msg("TS_KP3_X", 5000.0, MavParamType::MAV_PARAM_TYPE_REAL32),
+            &mut changed,
+        );
+        assert!(
+            matches!(r, ParamReply::ToAll(_, Some(ref w)) if w.contains("Unstable")),
+            "{r:?}"
+        );
+        let r = handle(
+            &mut p,
+            &set_msg(
+                "BAT1_N_CELLS",
+                f32::from_bits(6),
+                MavParamType::MAV_PARAM_TYPE_INT32,
+            ),
+            &mut changed,
+        );
         assert!(matches!(r, ParamReply::ToAll(_, None)));
         assert_eq!(p.get("BAT1_N_CELLS"), 6.0);
-        assert_eq!(handle(&mut p, &set_msg("NO_SUCH", 1.0, MavParamType::MAV_PARAM_TYPE_REAL32), &mut changed), ParamReply::None);
+        assert_eq!(
+            handle(
+                &mut p,
+                &set_msg("NO_SUCH", 1.0, MavParamType::MAV_PARAM_TYPE_REAL32),
+                &mut changed
+            ),
+            ParamReply::None
+        );
     }
 }

@@ -9,16 +9,16 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::net::SocketAddr;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{sync_channel, Receiver};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, sync_channel};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use tokio::sync::mpsc;
 
 use super::mission_file;
-use super::tlog::{unix_now_us, TlogWriter};
+use super::tlog::{TlogWriter, unix_now_us};
 use super::transport::{self, Datagram, TransportStats};
 use super::vehicle::{BadInput, MavVehicle};
 use crate::config::Config;
@@ -35,9 +35,16 @@ const MAX_BATCH_NS: u64 = 20_000_000;
 #[derive(Debug, thiserror::Error)]
 pub enum SitlError {
     #[error("cannot bind UDP port {port} for link {link}: {source}")]
-    Bind { link: String, port: u16, source: std::io::Error },
+    Bind {
+        link: String,
+        port: u16,
+        source: std::io::Error,
+    },
     #[error("cannot create {path}: {source}")]
-    Output { path: String, source: std::io::Error },
+    Output {
+        path: String,
+        source: std::io::Error,
+    },
     #[error("{0}")]
     Vehicle(#[from] crate::sim::SimError),
     #[error("mission: {0}")]
@@ -107,8 +114,16 @@ impl Sitl {
         let mut links = Vec::new();
         let mut local_addrs = Vec::new();
         for e in &lc.endpoints {
-            let b = transport::bind(e.local_port, e.remote).map_err(|source| SitlError::Bind { link: e.name.clone(), port: e.local_port, source })?;
-            let addr = b.socket.local_addr().map_err(|source| SitlError::Bind { link: e.name.clone(), port: e.local_port, source })?;
+            let b = transport::bind(e.local_port, e.remote).map_err(|source| SitlError::Bind {
+                link: e.name.clone(),
+                port: e.local_port,
+                source,
+            })?;
+            let addr = b.socket.local_addr().map_err(|source| SitlError::Bind {
+                link: e.name.clone(),
+                port: e.local_port,
+                source,
+            })?;
             tracing::info!(link = e.name, local = %addr, remote = %e.remote, "MAVLink link up");
             local_addrs.push(addr);
             links.push(b);
@@ -122,12 +137,15 @@ impl Sitl {
         if let Some(path) = &opts.mission {
             let items = mission_file::load(path).map_err(SitlError::Mission)?;
             let n = items.len();
-            mav.load_mission(items, &mut vehicle).map_err(|e| SitlError::Mission(format!("{}: {e}", path.display())))?;
+            mav.load_mission(items, &mut vehicle)
+                .map_err(|e| SitlError::Mission(format!("{}: {e}", path.display())))?;
             tracing::info!(items = n, file = %path.display(), "mission loaded");
         }
 
         let (to_sim, inbound) = sync_channel::<Datagram>(INBOUND_QUEUE);
-        let (senders, receivers): (Vec<_>, Vec<_>) = (0..links.len()).map(|_| mpsc::channel::<Vec<u8>>(OUTBOUND_QUEUE)).unzip();
+        let (senders, receivers): (Vec<_>, Vec<_>) = (0..links.len())
+            .map(|_| mpsc::channel::<Vec<u8>>(OUTBOUND_QUEUE))
+            .unzip();
         let stats = Arc::new(TransportStats::default());
         let io_stats = stats.clone();
         let io = std::thread::Builder::new()
@@ -144,7 +162,15 @@ impl Sitl {
         let sim = std::thread::Builder::new()
             .name("tiltsim-sim".into())
             .spawn(move || {
-                let mut loop_ = SimLoop { vehicle, mav, inbound, senders, flight_log, dropped_out: 0, log_every: 0 };
+                let mut loop_ = SimLoop {
+                    vehicle,
+                    mav,
+                    inbound,
+                    senders,
+                    flight_log,
+                    dropped_out: 0,
+                    log_every: 0,
+                };
                 let mut run = loop_.run(opts.speed, opts.duration_s, &sim_stop);
                 run.datagrams_in = stats.datagrams_in.load(Ordering::Relaxed);
                 run.datagrams_out = stats.datagrams_out.load(Ordering::Relaxed);
@@ -152,7 +178,12 @@ impl Sitl {
                 run
             })
             .map_err(SitlError::Thread)?;
-        Ok(Sitl { local_addrs, stop, sim: Some(sim), io: Some(io) })
+        Ok(Sitl {
+            local_addrs,
+            stop,
+            sim: Some(sim),
+            io: Some(io),
+        })
     }
 
     /// True once the sim thread ended (duration reached).
@@ -178,28 +209,49 @@ impl Drop for Sitl {
 }
 
 type FlightLog = FlightLogWriter<BufWriter<File>>;
+type Tlog = TlogWriter<BufWriter<File>>;
 
-fn open_logs(opts: &SitlOptions) -> Result<(Option<FlightLog>, Option<TlogWriter<BufWriter<File>>>), SitlError> {
-    let Some(dir) = &opts.out_dir else { return Ok((None, None)) };
+fn open_logs(opts: &SitlOptions) -> Result<(Option<FlightLog>, Option<Tlog>), SitlError> {
+    let Some(dir) = &opts.out_dir else {
+        return Ok((None, None));
+    };
     let create = |name: &str| {
-        std::fs::create_dir_all(dir).and_then(|_| File::create(dir.join(name))).map(BufWriter::new).map_err(|source| SitlError::Output {
-            path: dir.join(name).display().to_string(),
-            source,
-        })
+        std::fs::create_dir_all(dir)
+            .and_then(|_| File::create(dir.join(name)))
+            .map(BufWriter::new)
+            .map_err(|source| SitlError::Output {
+                path: dir.join(name).display().to_string(),
+                source,
+            })
     };
     let lc = &opts.config.link;
     let flight = if lc.flight_log {
         let meta = [
-            ("source", format!("tiltsim {} run (MAVLink SITL)", env!("CARGO_PKG_VERSION"))),
-            ("vehicle", "config/vehicle.toml (embedded defaults + overlays)".to_string()),
+            (
+                "source",
+                format!("tiltsim {} run (MAVLink SITL)", env!("CARGO_PKG_VERSION")),
+            ),
+            (
+                "vehicle",
+                "config/vehicle.toml (embedded defaults + overlays)".to_string(),
+            ),
             ("setup", opts.config.controller.setup.to_string()),
         ];
         let w = create("flight.csv")?;
-        Some(FlightLogWriter::new(w, &meta).map_err(|source| SitlError::Output { path: "flight.csv".into(), source })?)
+        Some(
+            FlightLogWriter::new(w, &meta).map_err(|source| SitlError::Output {
+                path: "flight.csv".into(),
+                source,
+            })?,
+        )
     } else {
         None
     };
-    let tlog = if lc.tlog { Some(TlogWriter::new(create("traffic.tlog")?)) } else { None };
+    let tlog = if lc.tlog {
+        Some(TlogWriter::new(create("traffic.tlog")?))
+    } else {
+        None
+    };
     Ok((flight, tlog))
 }
 
@@ -232,16 +284,18 @@ impl SimLoop {
     }
 
     fn log_row(&mut self) {
-        let Some(log) = &mut self.flight_log else { return };
+        let Some(log) = &mut self.flight_log else {
+            return;
+        };
         let ns = self.vehicle.time().0;
-        if self.log_every == 0 || ns % self.log_every != 0 {
+        if self.log_every == 0 || !ns.is_multiple_of(self.log_every) {
             return;
         }
         let (omega_cmd, alpha_cmd) = self.vehicle.commanded_actuators();
         if let Err(e) = log.write_row(&self.vehicle.telemetry(), &omega_cmd, &alpha_cmd) {
             tracing::warn!(error = %e, "flight log write failed; logging stops");
             self.flight_log = None;
-        } else if ns % 1_000_000_000 == 0 {
+        } else if ns.is_multiple_of(1_000_000_000) {
             let _ = log.flush();
         }
     }

@@ -142,8 +142,16 @@ pub enum IntervalError {
 impl StreamTable {
     /// `rates_hz` in the order of [`Stream::ALL`]; 0 = off.
     pub fn new(rates_hz: &[f64]) -> StreamTable {
-        let defaults: Vec<Interval> = Stream::ALL.iter().enumerate().map(|(i, _)| interval_from_hz(rates_hz.get(i).copied().unwrap_or(0.0))).collect();
-        StreamTable { intervals: defaults.clone(), next_due: vec![SimTime::ZERO; defaults.len()], defaults }
+        let defaults: Vec<Interval> = Stream::ALL
+            .iter()
+            .enumerate()
+            .map(|(i, _)| interval_from_hz(rates_hz.get(i).copied().unwrap_or(0.0)))
+            .collect();
+        StreamTable {
+            intervals: defaults.clone(),
+            next_due: vec![SimTime::ZERO; defaults.len()],
+            defaults,
+        }
     }
 
     fn index(s: Stream) -> usize {
@@ -154,7 +162,9 @@ impl StreamTable {
     pub fn due(&mut self, now: SimTime) -> Vec<Stream> {
         let mut out = Vec::new();
         for (i, s) in Stream::ALL.iter().enumerate() {
-            let Some(iv) = self.intervals[i] else { continue };
+            let Some(iv) = self.intervals[i] else {
+                continue;
+            };
             if now >= self.next_due[i] {
                 out.push(*s);
                 // Catch up without bursts when the sim ran ahead.
@@ -166,7 +176,12 @@ impl StreamTable {
     }
 
     /// SET_MESSAGE_INTERVAL: 0 = default, -1 = off, > 0 = period in µs.
-    pub fn set_interval_us(&mut self, message_id: u32, interval_us: f64, now: SimTime) -> Result<(), IntervalError> {
+    pub fn set_interval_us(
+        &mut self,
+        message_id: u32,
+        interval_us: f64,
+        now: SimTime,
+    ) -> Result<(), IntervalError> {
         let s = Stream::from_message_id(message_id).ok_or(IntervalError::UnknownMessage)?;
         let i = Self::index(s);
         self.intervals[i] = if interval_us == 0.0 {
@@ -185,7 +200,8 @@ impl StreamTable {
     /// GET_MESSAGE_INTERVAL: µs, -1 when off, 0 when not a stream.
     pub fn interval_us(&self, message_id: u32) -> i32 {
         match Stream::from_message_id(message_id) {
-            Some(s) => self.intervals[Self::index(s)].map_or(-1, |ns| (ns / 1000).min(i32::MAX as u64) as i32),
+            Some(s) => self.intervals[Self::index(s)]
+                .map_or(-1, |ns| (ns / 1000).min(i32::MAX as u64) as i32),
             None => 0,
         }
     }
@@ -212,15 +228,27 @@ mod tests {
             }
         }
         assert_eq!(count, [2, 20]);
-        t.set_interval_us(33, 20_000.0, SimTime::from_millis(2000)).unwrap();
+        t.set_interval_us(33, 20_000.0, SimTime::from_millis(2000))
+            .unwrap();
         assert_eq!(t.interval_us(33), 20_000);
-        let n = (2000..3000).filter(|ms| t.due(SimTime::from_millis(*ms)).contains(&Stream::GlobalPositionInt)).count();
+        let n = (2000..3000)
+            .filter(|ms| {
+                t.due(SimTime::from_millis(*ms))
+                    .contains(&Stream::GlobalPositionInt)
+            })
+            .count();
         assert_eq!(n, 50);
         t.set_interval_us(33, -1.0, SimTime::ZERO).unwrap();
         assert_eq!(t.interval_us(33), -1);
         t.set_interval_us(33, 0.0, SimTime::ZERO).unwrap();
         assert_eq!(t.interval_us(33), 100_000);
-        assert_eq!(t.set_interval_us(264, 1e6, SimTime::ZERO), Err(IntervalError::UnknownMessage));
-        assert_eq!(t.set_interval_us(33, 10.0, SimTime::ZERO), Err(IntervalError::BadInterval));
+        assert_eq!(
+            t.set_interval_us(264, 1e6, SimTime::ZERO),
+            Err(IntervalError::UnknownMessage)
+        );
+        assert_eq!(
+            t.set_interval_us(33, 10.0, SimTime::ZERO),
+            Err(IntervalError::BadInterval)
+        );
     }
 }

@@ -64,7 +64,11 @@ pub fn statustext(warning: bool, text: &str) -> MavMessage {
         t.pop();
     }
     MavMessage::STATUSTEXT(STATUSTEXT_DATA {
-        severity: if warning { MavSeverity::MAV_SEVERITY_WARNING } else { MavSeverity::MAV_SEVERITY_INFO },
+        severity: if warning {
+            MavSeverity::MAV_SEVERITY_WARNING
+        } else {
+            MavSeverity::MAV_SEVERITY_INFO
+        },
         text: t.as_str().into(),
         id: 0,
         chunk_seq: 0,
@@ -73,15 +77,23 @@ pub fn statustext(warning: bool, text: &str) -> MavMessage {
 
 pub fn mission_current(m: &MissionView) -> MavMessage {
     let state = match m.state {
-        MissionState::NoMission => mavlink::dialects::common::MissionState::MISSION_STATE_NO_MISSION,
-        MissionState::NotStarted => mavlink::dialects::common::MissionState::MISSION_STATE_NOT_STARTED,
+        MissionState::NoMission => {
+            mavlink::dialects::common::MissionState::MISSION_STATE_NO_MISSION
+        }
+        MissionState::NotStarted => {
+            mavlink::dialects::common::MissionState::MISSION_STATE_NOT_STARTED
+        }
         MissionState::Active => mavlink::dialects::common::MissionState::MISSION_STATE_ACTIVE,
         MissionState::Paused => mavlink::dialects::common::MissionState::MISSION_STATE_PAUSED,
         MissionState::Complete => mavlink::dialects::common::MissionState::MISSION_STATE_COMPLETE,
     };
     MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
         seq: m.seq,
-        total: if m.state == MissionState::NoMission { u16::MAX } else { m.total },
+        total: if m.state == MissionState::NoMission {
+            u16::MAX
+        } else {
+            m.total
+        },
         mission_state: state,
         mission_mode: if m.in_mission_mode { 1 } else { 2 },
         mission_id: 0,
@@ -131,10 +143,18 @@ pub fn messages(stream: Stream, v: &View) -> Vec<MavMessage> {
     let msg = match stream {
         Stream::Heartbeat => identity::heartbeat(v.mode, v.armed, v.in_air),
         Stream::SysStatus => {
-            let health = if v.prearm_ok { SENSORS | PREARM_CHECK } else { SENSORS };
+            let health = if v.prearm_ok {
+                SENSORS | PREARM_CHECK
+            } else {
+                SENSORS
+            };
             MavMessage::SYS_STATUS(SYS_STATUS_DATA {
-                onboard_control_sensors_present: MavSysStatusSensor::from_bits_retain(SENSORS | PREARM_CHECK),
-                onboard_control_sensors_enabled: MavSysStatusSensor::from_bits_retain(SENSORS | PREARM_CHECK),
+                onboard_control_sensors_present: MavSysStatusSensor::from_bits_retain(
+                    SENSORS | PREARM_CHECK,
+                ),
+                onboard_control_sensors_enabled: MavSysStatusSensor::from_bits_retain(
+                    SENSORS | PREARM_CHECK,
+                ),
                 onboard_control_sensors_health: MavSysStatusSensor::from_bits_retain(health),
                 load: 100,
                 voltage_battery: convert::mv(v.battery.voltage_v),
@@ -256,8 +276,16 @@ pub fn messages(stream: Stream, v: &View) -> Vec<MavMessage> {
         Stream::MissionCurrent => mission_current(&v.mission),
         Stream::PositionTargetLocalNed => {
             let r = &t.reference;
-            let (p, vel, a) = (convert::ned_from_world(&r.p), convert::ned_from_world(&r.v), convert::ned_from_world(&r.a));
-            let yaw = convert::yaw_ned_from_world(nalgebra::Rotation3::from_matrix_unchecked(r.r).euler_angles().2);
+            let (p, vel, a) = (
+                convert::ned_from_world(&r.p),
+                convert::ned_from_world(&r.v),
+                convert::ned_from_world(&r.a),
+            );
+            let yaw = convert::yaw_ned_from_world(
+                nalgebra::Rotation3::from_matrix_unchecked(r.r)
+                    .euler_angles()
+                    .2,
+            );
             MavMessage::POSITION_TARGET_LOCAL_NED(POSITION_TARGET_LOCAL_NED_DATA {
                 time_boot_ms: ms(now),
                 x: p[0],
@@ -309,7 +337,11 @@ pub fn messages(stream: Stream, v: &View) -> Vec<MavMessage> {
                 actuator[i] = t.rotor_speed_rad_s[i] as f32;
                 actuator[N + i] = t.alpha[i] as f32;
             }
-            MavMessage::ACTUATOR_OUTPUT_STATUS(ACTUATOR_OUTPUT_STATUS_DATA { time_usec: now.as_micros(), active: (2 * N) as u32, actuator })
+            MavMessage::ACTUATOR_OUTPUT_STATUS(ACTUATOR_OUTPUT_STATUS_DATA {
+                time_usec: now.as_micros(),
+                active: (2 * N) as u32,
+                actuator,
+            })
         }
         Stream::EscStatus => {
             return (0..N.div_ceil(4))
@@ -332,10 +364,20 @@ pub fn messages(stream: Stream, v: &View) -> Vec<MavMessage> {
         }
         Stream::NamedValues => {
             let lambda_max = t.lambda.iter().copied().fold(1.0, f64::max);
-            return [("energy_j", t.energy_j), ("power_w", t.power_w), ("lambda_max", lambda_max)]
-                .into_iter()
-                .map(|(name, value)| MavMessage::NAMED_VALUE_FLOAT(NAMED_VALUE_FLOAT_DATA { time_boot_ms: ms(now), value: value as f32, name: name10(name) }))
-                .collect();
+            return [
+                ("energy_j", t.energy_j),
+                ("power_w", t.power_w),
+                ("lambda_max", lambda_max),
+            ]
+            .into_iter()
+            .map(|(name, value)| {
+                MavMessage::NAMED_VALUE_FLOAT(NAMED_VALUE_FLOAT_DATA {
+                    time_boot_ms: ms(now),
+                    value: value as f32,
+                    name: name10(name),
+                })
+            })
+            .collect();
         }
         Stream::Proximity => {
             let mut data = [0.0f32; 58];
@@ -344,7 +386,12 @@ pub fn messages(stream: Stream, v: &View) -> Vec<MavMessage> {
                 data[N + i] = t.rotor_height_m[i] as f32;
                 data[2 * N + i] = t.alpha[i] as f32;
             }
-            MavMessage::DEBUG_FLOAT_ARRAY(DEBUG_FLOAT_ARRAY_DATA { time_usec: now.as_micros(), array_id: 1, name: name10("proximity"), data })
+            MavMessage::DEBUG_FLOAT_ARRAY(DEBUG_FLOAT_ARRAY_DATA {
+                time_usec: now.as_micros(),
+                array_id: 1,
+                name: name10("proximity"),
+                data,
+            })
         }
     };
     vec![msg]
@@ -353,5 +400,7 @@ pub fn messages(stream: Stream, v: &View) -> Vec<MavMessage> {
 /// Mean rotor speed relative to the maximum, %.
 fn throttle_percent(v: &View) -> u16 {
     let mean = v.tel.rotor_speed_rad_s.iter().sum::<f64>() / N as f64;
-    (mean / v.rotor_speed_max_rad_s.max(1.0) * 100.0).round().clamp(0.0, 100.0) as u16
+    (mean / v.rotor_speed_max_rad_s.max(1.0) * 100.0)
+        .round()
+        .clamp(0.0, 100.0) as u16
 }

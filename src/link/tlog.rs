@@ -24,7 +24,9 @@ impl<W: Write> TlogWriter<W> {
 
 /// Microseconds since the Unix epoch, now.
 pub fn unix_now_us() -> u64 {
-    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_micros() as u64)
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_micros() as u64)
 }
 
 #[cfg(test)]

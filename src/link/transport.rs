@@ -5,14 +5,14 @@
 //! is full, data is dropped and counted instead of blocking.
 
 use std::net::{SocketAddr, UdpSocket as StdUdpSocket};
+use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{SyncSender, TrySendError};
-use std::sync::Arc;
 
 use tokio::net::UdpSocket;
 use tokio::sync::mpsc;
 
-use super::tlog::{unix_now_us, TlogWriter};
+use super::tlog::{TlogWriter, unix_now_us};
 
 /// A datagram for the sim: link index and bytes.
 pub type Datagram = (usize, Vec<u8>);
@@ -109,12 +109,21 @@ pub fn run(
     tlog: Option<TlogWriter<std::io::BufWriter<std::fs::File>>>,
     stats: Arc<TransportStats>,
 ) -> std::io::Result<()> {
-    let rt = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()?;
     let tlog: Option<Tlog> = tlog.map(|t| Arc::new(std::sync::Mutex::new(t)));
     rt.block_on(async {
         let mut tasks = Vec::new();
         for (i, (bound, rx)) in links.into_iter().zip(from_sim).enumerate() {
-            tasks.push(tokio::spawn(serve_link(i, bound, to_sim.clone(), rx, tlog.clone(), stats.clone())));
+            tasks.push(tokio::spawn(serve_link(
+                i,
+                bound,
+                to_sim.clone(),
+                rx,
+                tlog.clone(),
+                stats.clone(),
+            )));
         }
         drop(to_sim);
         for t in tasks {

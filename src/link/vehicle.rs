@@ -2,8 +2,8 @@
 //! by sim time. It owns the protocol state machines (params, mission transfer, streams) and the
 //! autopilot, and works on the [`SimVehicle`] it is handed each tick.
 
-use mavlink::dialects::common::*;
 use mavlink::MavHeader;
+use mavlink::dialects::common::*;
 
 use super::battery::Battery;
 use super::codec::{self, Inbound, RawCommand};
@@ -97,17 +97,29 @@ impl MavVehicle {
             if let Some(i) = params::index_of(name)
                 && params.set(i, v).is_err()
             {
-                tracing::warn!(name, v, "battery config outside the param range; param default kept");
+                tracing::warn!(
+                    name,
+                    v,
+                    "battery config outside the param range; param default kept"
+                );
             }
         }
         let autopilot = Autopilot::new(config, params.autopilot(), vehicle.pose());
         MavVehicle {
             system_id: lc.system_id,
-            geo: GeoFrame { lat_deg: lc.home_lat_deg, lon_deg: lc.home_lon_deg, alt_amsl_m: lc.home_alt_amsl_m },
+            geo: GeoFrame {
+                lat_deg: lc.home_lat_deg,
+                lon_deg: lc.home_lon_deg,
+                alt_amsl_m: lc.home_alt_amsl_m,
+            },
             base_controller: config.controller.clone(),
             autopilot,
             mission: MissionProto::new(),
-            streams: lc.endpoints.iter().map(|e| StreamTable::new(&e.rates_hz)).collect(),
+            streams: lc
+                .endpoints
+                .iter()
+                .map(|e| StreamTable::new(&e.rates_hz))
+                .collect(),
             seq: vec![0; lc.endpoints.len()],
             battery: Battery::new(&lc.battery),
             battery_config: lc.battery.clone(),
@@ -154,7 +166,10 @@ impl MavVehicle {
 
     fn send(&mut self, link: usize, msg: &MavMessage) {
         let h = self.next_header(link);
-        self.out.push(Outgoing { link, bytes: codec::encode(&h, msg) });
+        self.out.push(Outgoing {
+            link,
+            bytes: codec::encode(&h, msg),
+        });
     }
 
     fn send_all(&mut self, msg: &MavMessage) {
@@ -168,18 +183,34 @@ impl MavVehicle {
     }
 
     fn item_context(&self) -> ItemContext {
-        ItemContext { geo: self.geo, home_z: self.autopilot.home().p.z, default_acceptance_m: self.autopilot.params().acceptance_radius_m }
+        ItemContext {
+            geo: self.geo,
+            home_z: self.autopilot.home().p.z,
+            default_acceptance_m: self.autopilot.params().acceptance_radius_m,
+        }
     }
 
     /// Installs a mission (e.g. from `--mission FILE`); every item is checked.
-    pub fn load_mission(&mut self, items: Vec<MISSION_ITEM_INT_DATA>, vehicle: &mut SimVehicle) -> Result<(), String> {
+    pub fn load_mission(
+        &mut self,
+        items: Vec<MISSION_ITEM_INT_DATA>,
+        vehicle: &mut SimVehicle,
+    ) -> Result<(), String> {
         let ctx = self.item_context();
         let mut actions = Vec::with_capacity(items.len());
         for (i, item) in items.iter().enumerate() {
-            let a = mission_items::to_action(item, &ctx).map_err(|e| format!("mission item {i} ({:?}): {e:?}", item.command))?;
+            let a = mission_items::to_action(item, &ctx)
+                .map_err(|e| format!("mission item {i} ({:?}): {e:?}", item.command))?;
             actions.push((i as u16, a));
         }
-        let items = items.into_iter().enumerate().map(|(i, it)| MISSION_ITEM_INT_DATA { seq: i as u16, ..it }).collect();
+        let items = items
+            .into_iter()
+            .enumerate()
+            .map(|(i, it)| MISSION_ITEM_INT_DATA {
+                seq: i as u16,
+                ..it
+            })
+            .collect();
         self.mission.load(items);
         self.autopilot.set_mission(actions, vehicle);
         Ok(())
@@ -213,16 +244,28 @@ impl MavVehicle {
         }
     }
 
-    fn on_message(&mut self, link: usize, h: &MavHeader, msg: &MavMessage, vehicle: &mut SimVehicle) {
+    fn on_message(
+        &mut self,
+        link: usize,
+        h: &MavHeader,
+        msg: &MavMessage,
+        vehicle: &mut SimVehicle,
+    ) {
         use mavlink::Message;
         // PING requests are broadcast (target 0); replies to others are not ours either.
         if !self.for_us(msg.target_system_id()) {
             return;
         }
-        let peer = Peer { link, system_id: h.system_id as u8, component_id: h.component_id };
+        let peer = Peer {
+            link,
+            system_id: h.system_id as u8,
+            component_id: h.component_id,
+        };
         let now = vehicle.time();
         match msg {
-            MavMessage::PARAM_REQUEST_LIST(_) | MavMessage::PARAM_REQUEST_READ(_) | MavMessage::PARAM_SET(_) => {
+            MavMessage::PARAM_REQUEST_LIST(_)
+            | MavMessage::PARAM_REQUEST_READ(_)
+            | MavMessage::PARAM_SET(_) => {
                 let mut changed = false;
                 match params::handle(&mut self.params, msg, &mut changed) {
                     ParamReply::ToSender(ms) => {
@@ -252,7 +295,8 @@ impl MavVehicle {
             | MavMessage::MISSION_ACK(_)
             | MavMessage::MISSION_SET_CURRENT(_) => {
                 let ctx = self.item_context();
-                let validate = |item: &MISSION_ITEM_INT_DATA| mission_items::to_action(item, &ctx).map(|_| ());
+                let validate =
+                    |item: &MISSION_ITEM_INT_DATA| mission_items::to_action(item, &ctx).map(|_| ());
                 let current = self.autopilot.current_item() as u16;
                 let out = self.mission.handle(peer, msg, now, current, &validate);
                 self.apply_mission_out(out, vehicle);
@@ -264,16 +308,20 @@ impl MavVehicle {
                 }
             }
             MavMessage::SET_POSITION_TARGET_LOCAL_NED(m) => {
-                let yaw = nalgebra::Rotation3::from_matrix_unchecked(vehicle.pose().r).euler_angles().2;
+                let yaw = nalgebra::Rotation3::from_matrix_unchecked(vehicle.pose().r)
+                    .euler_angles()
+                    .2;
                 match offboard::local_ned(m, yaw) {
                     Ok(sp) => self.autopilot.offboard_position(sp, now),
                     Err(e) => self.refuse_setpoint(e),
                 }
             }
-            MavMessage::SET_POSITION_TARGET_GLOBAL_INT(m) => match offboard::global_int(m, &self.geo, self.autopilot.home().p.z) {
-                Ok(sp) => self.autopilot.offboard_position(sp, now),
-                Err(e) => self.refuse_setpoint(e),
-            },
+            MavMessage::SET_POSITION_TARGET_GLOBAL_INT(m) => {
+                match offboard::global_int(m, &self.geo, self.autopilot.home().p.z) {
+                    Ok(sp) => self.autopilot.offboard_position(sp, now),
+                    Err(e) => self.refuse_setpoint(e),
+                }
+            }
             MavMessage::SET_ATTITUDE_TARGET(m) => match offboard::attitude(m) {
                 Ok(r) => self.autopilot.offboard_attitude(r, now),
                 Err(e) => self.refuse_setpoint(e),
@@ -315,7 +363,9 @@ impl MavVehicle {
                 self.send(link, &reply);
             }
             MavMessage::SETUP_SIGNING(_) => {
-                tracing::warn!("SETUP_SIGNING received: signing is not enforced by this SITL; traffic stays unsigned");
+                tracing::warn!(
+                    "SETUP_SIGNING received: signing is not enforced by this SITL; traffic stays unsigned"
+                );
                 self.text_all(true, "Signing not supported: traffic stays unsigned");
             }
             _ => tracing::trace!(id = msg.message_id(), "message ignored"),
@@ -329,12 +379,17 @@ impl MavVehicle {
 
     fn apply_params(&mut self, vehicle: &mut SimVehicle) {
         self.autopilot.set_params(self.params.autopilot());
-        vehicle.controller_mut().set_gains(&self.params.controller(&self.base_controller));
+        vehicle
+            .controller_mut()
+            .set_gains(&self.params.controller(&self.base_controller));
         self.battery_config = BatteryConfig {
             cells: self.params.get("BAT1_N_CELLS").max(1.0) as u64,
             capacity_mah: self.params.get("BAT1_CAPACITY"),
             cell_v_charged: self.params.get("BAT1_V_CHARGED"),
-            cell_v_empty: self.params.get("BAT1_V_EMPTY").min(self.params.get("BAT1_V_CHARGED") - 0.01),
+            cell_v_empty: self
+                .params
+                .get("BAT1_V_EMPTY")
+                .min(self.params.get("BAT1_V_CHARGED") - 0.01),
             internal_resistance_ohm: self.params.get("BAT1_R_INTERNAL"),
             efficiency: self.battery_config.efficiency,
         };
@@ -358,7 +413,11 @@ impl MavVehicle {
                     let actions = items
                         .iter()
                         .enumerate()
-                        .filter_map(|(i, it)| mission_items::to_action(it, &ctx).ok().map(|a| (i as u16, a)))
+                        .filter_map(|(i, it)| {
+                            mission_items::to_action(it, &ctx)
+                                .ok()
+                                .map(|a| (i as u16, a))
+                        })
                         .collect();
                     self.autopilot.set_mission(actions, vehicle);
                     tracing::info!(items = items.len(), "mission replaced");
@@ -382,7 +441,9 @@ impl MavVehicle {
             return Ok(());
         }
         match mode {
-            FlightMode::Hold | FlightMode::Posctl | FlightMode::Altctl => self.autopilot.hold(mode, vehicle),
+            FlightMode::Hold | FlightMode::Posctl | FlightMode::Altctl => {
+                self.autopilot.hold(mode, vehicle)
+            }
             FlightMode::Takeoff => self.autopilot.takeoff(None, vehicle),
             FlightMode::Mission => self.autopilot.start_mission(None, vehicle),
             FlightMode::ReturnToLaunch => self.autopilot.return_to_launch(vehicle),
@@ -396,15 +457,27 @@ impl MavVehicle {
             return;
         }
         if c.target_component != 0 && c.target_component != identity::AUTOPILOT_COMPID {
-            tracing::debug!(component = c.target_component, command = c.command, "command for another component ignored");
+            tracing::debug!(
+                component = c.target_component,
+                command = c.command,
+                "command for another component ignored"
+            );
             return;
         }
-        let ctx = CommandContext { geo: self.geo, home_z: self.autopilot.home().p.z };
+        let ctx = CommandContext {
+            geo: self.geo,
+            home_z: self.autopilot.home().p.z,
+        };
         let request = commands::decode(c, &ctx);
         let mut followups: Vec<MavMessage> = Vec::new();
         let result = self.execute(request, link, vehicle, &mut followups);
         if result != MavResult::MAV_RESULT_ACCEPTED {
-            tracing::info!(command = c.command, ?request, ?result, "command not accepted");
+            tracing::info!(
+                command = c.command,
+                ?request,
+                ?result,
+                "command not accepted"
+            );
         }
         let ack = COMMAND_ACK_DATA {
             command: MavCmd::MAV_CMD_NAV_WAYPOINT,
@@ -415,7 +488,10 @@ impl MavVehicle {
             target_component: h.component_id,
         };
         let header = self.next_header(link);
-        self.out.push(Outgoing { link, bytes: codec::encode_command_ack(&header, c.command, &ack) });
+        self.out.push(Outgoing {
+            link,
+            bytes: codec::encode_command_ack(&header, c.command, &ack),
+        });
         for m in followups {
             self.send(link, &m);
         }
@@ -427,35 +503,69 @@ impl MavVehicle {
         }
     }
 
-    fn execute(&mut self, request: Request, link: usize, vehicle: &mut SimVehicle, followups: &mut Vec<MavMessage>) -> MavResult {
+    fn execute(
+        &mut self,
+        request: Request,
+        link: usize,
+        vehicle: &mut SimVehicle,
+        followups: &mut Vec<MavMessage>,
+    ) -> MavResult {
         let ap_mode = self.autopilot.mode();
         let r = match request {
             Request::Arm { force } => self.autopilot.arm(force, vehicle),
             Request::Disarm { force } => self.autopilot.disarm(force, vehicle),
             Request::Takeoff { height } => {
-                if ap_mode == FlightMode::Takeoff { Ok(()) } else { self.autopilot.takeoff(height, vehicle) }
+                if ap_mode == FlightMode::Takeoff {
+                    Ok(())
+                } else {
+                    self.autopilot.takeoff(height, vehicle)
+                }
             }
             Request::Land { xy, yaw } => {
-                if ap_mode == FlightMode::Land { Ok(()) } else { self.autopilot.land(xy, yaw, vehicle) }
+                if ap_mode == FlightMode::Land {
+                    Ok(())
+                } else {
+                    self.autopilot.land(xy, yaw, vehicle)
+                }
             }
-            Request::ReturnToLaunch => self.set_mode(RequestedMode::Mode(FlightMode::ReturnToLaunch), vehicle),
+            Request::ReturnToLaunch => {
+                self.set_mode(RequestedMode::Mode(FlightMode::ReturnToLaunch), vehicle)
+            }
             Request::SetMode(m) => self.set_mode(m, vehicle),
             Request::MissionStart { first } => {
-                if ap_mode == FlightMode::Mission && first.is_none_or(|f| f == self.autopilot.current_item()) {
+                if ap_mode == FlightMode::Mission
+                    && first.is_none_or(|f| f == self.autopilot.current_item())
+                {
                     Ok(())
                 } else {
                     self.autopilot.start_mission(first, vehicle)
                 }
             }
             Request::Hold => self.set_mode(RequestedMode::Mode(FlightMode::Hold), vehicle),
-            Request::Reposition { lat_lon, height, yaw, speed } => {
+            Request::Reposition {
+                lat_lon,
+                height,
+                yaw,
+                speed,
+            } => {
                 let here = self.autopilot.reference().p;
-                let xy = lat_lon.and_then(|(lat, lon)| self.geo.to_world(lat, lon, 0.0)).map_or((here.x, here.y), |p| (p.x, p.y));
+                let xy = lat_lon
+                    .and_then(|(lat, lon)| self.geo.to_world(lat, lon, 0.0))
+                    .map_or((here.x, here.y), |p| (p.x, p.y));
                 let z = height.unwrap_or(here.z);
-                self.autopilot.reposition(crate::model::Vec3::new(xy.0, xy.1, z), yaw, speed, vehicle)
+                self.autopilot.reposition(
+                    crate::model::Vec3::new(xy.0, xy.1, z),
+                    yaw,
+                    speed,
+                    vehicle,
+                )
             }
             Request::ChangeSpeed(s) => {
-                if s.is_nan() { Ok(()) } else { self.autopilot.change_speed(s) }
+                if s.is_nan() {
+                    Ok(())
+                } else {
+                    self.autopilot.change_speed(s)
+                }
             }
             Request::SetMissionCurrent(seq) => {
                 let r = self.autopilot.set_current_item(seq as usize);
@@ -468,17 +578,31 @@ impl MavVehicle {
                 followups.push(telemetry::home_position(&self.view(&tel, vehicle)));
                 Ok(())
             }
-            Request::RequestMessage(id) => return self.request_message(id, link, vehicle, followups),
-            Request::SetMessageInterval { message_id, interval_us } => {
-                return match self.streams.get_mut(link).map(|s| s.set_interval_us(message_id, interval_us, vehicle.time())) {
+            Request::RequestMessage(id) => {
+                return self.request_message(id, link, vehicle, followups);
+            }
+            Request::SetMessageInterval {
+                message_id,
+                interval_us,
+            } => {
+                return match self
+                    .streams
+                    .get_mut(link)
+                    .map(|s| s.set_interval_us(message_id, interval_us, vehicle.time()))
+                {
                     Some(Ok(())) => MavResult::MAV_RESULT_ACCEPTED,
-                    Some(Err(super::streams::IntervalError::BadInterval)) => MavResult::MAV_RESULT_DENIED,
+                    Some(Err(super::streams::IntervalError::BadInterval)) => {
+                        MavResult::MAV_RESULT_DENIED
+                    }
                     _ => MavResult::MAV_RESULT_UNSUPPORTED,
                 };
             }
             Request::GetMessageInterval(id) => {
                 let interval_us = self.streams.get(link).map_or(0, |s| s.interval_us(id));
-                followups.push(MavMessage::MESSAGE_INTERVAL(MESSAGE_INTERVAL_DATA { interval_us, message_id: id.min(u16::MAX as u32) as u16 }));
+                followups.push(MavMessage::MESSAGE_INTERVAL(MESSAGE_INTERVAL_DATA {
+                    interval_us,
+                    message_id: id.min(u16::MAX as u32) as u16,
+                }));
                 Ok(())
             }
             Request::Terminate => {
@@ -495,7 +619,13 @@ impl MavVehicle {
         mav_result(&r)
     }
 
-    fn request_message(&mut self, id: u32, link: usize, vehicle: &SimVehicle, followups: &mut Vec<MavMessage>) -> MavResult {
+    fn request_message(
+        &mut self,
+        id: u32,
+        link: usize,
+        vehicle: &SimVehicle,
+        followups: &mut Vec<MavMessage>,
+    ) -> MavResult {
         let tel = vehicle.telemetry();
         let view = self.view(&tel, vehicle);
         match id {
@@ -540,7 +670,13 @@ impl MavVehicle {
         self.watch_proximity(&tel, vehicle);
         self.report_bad_input(now);
 
-        let due: Vec<(usize, Vec<Stream>)> = self.streams.iter_mut().map(|s| s.due(now)).enumerate().filter(|(_, d)| !d.is_empty()).collect();
+        let due: Vec<(usize, Vec<Stream>)> = self
+            .streams
+            .iter_mut()
+            .map(|s| s.due(now))
+            .enumerate()
+            .filter(|(_, d)| !d.is_empty())
+            .collect();
         if due.is_empty() {
             return;
         }
@@ -561,19 +697,29 @@ impl MavVehicle {
     fn on_event(&mut self, e: Event, vehicle: &SimVehicle) {
         match e {
             Event::ModeChanged(_) | Event::Armed | Event::Disarmed { .. } => {
-                let hb = identity::heartbeat(self.autopilot.mode(), vehicle.is_armed(), vehicle.is_armed());
+                let hb = identity::heartbeat(
+                    self.autopilot.mode(),
+                    vehicle.is_armed(),
+                    vehicle.is_armed(),
+                );
                 self.send_all(&hb);
                 match e {
                     Event::Armed => self.text_all(false, "Armed"),
-                    Event::Disarmed { reason } => self.text_all(false, &format!("Disarmed ({reason})")),
+                    Event::Disarmed { reason } => {
+                        self.text_all(false, &format!("Disarmed ({reason})"))
+                    }
                     _ => {}
                 }
             }
             Event::ItemReached(seq) => {
-                self.send_all(&MavMessage::MISSION_ITEM_REACHED(MISSION_ITEM_REACHED_DATA { seq }));
+                self.send_all(&MavMessage::MISSION_ITEM_REACHED(
+                    MISSION_ITEM_REACHED_DATA { seq },
+                ));
                 self.send_all(&telemetry::mission_current(&self.mission_view()));
             }
-            Event::CurrentItem(_) | Event::MissionComplete => self.send_all(&telemetry::mission_current(&self.mission_view())),
+            Event::CurrentItem(_) | Event::MissionComplete => {
+                self.send_all(&telemetry::mission_current(&self.mission_view()))
+            }
             Event::Text { warning, text } => self.text_all(warning, &text),
         }
     }
@@ -582,10 +728,20 @@ impl MavVehicle {
     /// hysteresis; the surface named is the one under the rotors, or the ground).
     fn watch_proximity(&mut self, tel: &crate::sim::Telemetry, vehicle: &SimVehicle) {
         let lambda_max = tel.lambda.iter().copied().fold(1.0, f64::max);
-        let threshold = if self.in_proximity.is_some() { PROXIMITY_LEAVE } else { PROXIMITY_ENTER };
-        let now = (lambda_max > threshold && !tel.landed).then(|| match tel.rotor_surface.iter().flatten().next() {
-            Some(i) => vehicle.world().surfaces.get(*i).map_or("a surface".to_string(), |s| s.name.clone()),
-            None => "the ground".to_string(),
+        let threshold = if self.in_proximity.is_some() {
+            PROXIMITY_LEAVE
+        } else {
+            PROXIMITY_ENTER
+        };
+        let now = (lambda_max > threshold && !tel.landed).then(|| {
+            match tel.rotor_surface.iter().flatten().next() {
+                Some(i) => vehicle
+                    .world()
+                    .surfaces
+                    .get(*i)
+                    .map_or("a surface".to_string(), |s| s.name.clone()),
+                None => "the ground".to_string(),
+            }
         });
         if now == self.in_proximity {
             return;
@@ -594,13 +750,18 @@ impl MavVehicle {
             self.text_all(false, &format!("Proximity: leaving {old}"));
         }
         if let Some(name) = &now {
-            self.text_all(false, &format!("Proximity: entering {name} (lambda {lambda_max:.3})"));
+            self.text_all(
+                false,
+                &format!("Proximity: entering {name} (lambda {lambda_max:.3})"),
+            );
         }
         self.in_proximity = now;
     }
 
     fn report_bad_input(&mut self, now: SimTime) {
-        if self.bad == self.bad_reported || now.saturating_sub(self.bad_reported_at).as_secs_f64() < BAD_INPUT_REPORT_S {
+        if self.bad == self.bad_reported
+            || now.saturating_sub(self.bad_reported_at).as_secs_f64() < BAD_INPUT_REPORT_S
+        {
             return;
         }
         let b = self.bad;
@@ -630,7 +791,9 @@ impl MavVehicle {
 
     fn landed_state(&self, vehicle: &SimVehicle) -> MavLandedState {
         match vehicle.phase() {
-            Phase::Disarmed | Phase::Idle | Phase::Fault => MavLandedState::MAV_LANDED_STATE_ON_GROUND,
+            Phase::Disarmed | Phase::Idle | Phase::Fault => {
+                MavLandedState::MAV_LANDED_STATE_ON_GROUND
+            }
             Phase::SpoolUp | Phase::Flying => {
                 if self.autopilot.is_taking_off() {
                     MavLandedState::MAV_LANDED_STATE_TAKEOFF

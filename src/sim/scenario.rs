@@ -275,7 +275,7 @@ pub fn fly_with_faults(
         (0.0, 0.0f64, 0.0f64, 0usize, f64::INFINITY, 0.0f64, 0.0);
     let mut tick: u64 = 0;
     loop {
-        if tick % log_every == 0 {
+        if tick.is_multiple_of(log_every) {
             let tel = vehicle.telemetry();
             let e = (tel.reference.p - tel.p_w).norm();
             let r = *tel.q_wb.to_rotation_matrix().matrix();

@@ -264,7 +264,9 @@ impl SimVehicle {
     /// Chooses the actuator command for this control tick.
     fn control(&mut self) {
         let t = self.time.as_secs_f64();
-        self.reference = self.external_reference.unwrap_or_else(|| self.trajectory.sample(t));
+        self.reference = self
+            .external_reference
+            .unwrap_or_else(|| self.trajectory.sample(t));
         let rest = self.controller.geometry().omega_rest();
         match self.phase {
             Phase::Disarmed | Phase::Fault => self.cmd = self.open_loop_towards(0.0, 0.05),
@@ -310,7 +312,7 @@ impl SimVehicle {
 
     /// Advances one physics tick; the controller runs every `physics_rate / control_rate` ticks.
     pub fn step(&mut self) {
-        if self.tick % self.control_every == 0 {
+        if self.tick.is_multiple_of(self.control_every) {
             self.control();
         }
         let before = self.plant.state;

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use mavlink::dialects::common::*;
 use mavlink::{MavHeader, MavlinkVersion};
-use tiltsim::config::{default_config, Config};
+use tiltsim::config::{Config, default_config};
 use tiltsim::link::{Sitl, SitlOptions};
 
 pub const GCS_SYSID: u8 = 255;
@@ -39,19 +39,42 @@ impl Gcs {
         Self::start_with(speed, mission, |_| {})
     }
 
-    pub fn start_with(speed: f64, mission: Option<std::path::PathBuf>, edit: impl FnOnce(&mut Config)) -> Gcs {
+    pub fn start_with(
+        speed: f64,
+        mission: Option<std::path::PathBuf>,
+        edit: impl FnOnce(&mut Config),
+    ) -> Gcs {
         let sock = UdpSocket::bind("127.0.0.1:0").expect("bind client");
         let api_sink = UdpSocket::bind("127.0.0.1:0").expect("bind sink");
         let mut config = config_for(sock.local_addr().unwrap(), api_sink.local_addr().unwrap());
         edit(&mut config);
-        let sitl = Sitl::start(SitlOptions { config, speed, mission, out_dir: None, duration_s: None }).expect("SITL starts");
+        let sitl = Sitl::start(SitlOptions {
+            config,
+            speed,
+            mission,
+            out_dir: None,
+            duration_s: None,
+        })
+        .expect("SITL starts");
         let vehicle = sitl.local_addrs[0];
-        sock.set_read_timeout(Some(Duration::from_millis(50))).unwrap();
-        Gcs { sock, _api_sink: api_sink, vehicle, seq: 0, sitl: Some(sitl), log: Vec::new() }
+        sock.set_read_timeout(Some(Duration::from_millis(50)))
+            .unwrap();
+        Gcs {
+            sock,
+            _api_sink: api_sink,
+            vehicle,
+            seq: 0,
+            sitl: Some(sitl),
+            log: Vec::new(),
+        }
     }
 
     pub fn send(&mut self, msg: &MavMessage) {
-        let header = MavHeader { system_id: GCS_SYSID as u32, component_id: GCS_COMPID, sequence: self.seq };
+        let header = MavHeader {
+            system_id: GCS_SYSID as u32,
+            component_id: GCS_COMPID,
+            sequence: self.seq,
+        };
         self.seq = self.seq.wrapping_add(1);
         let mut buf = Vec::new();
         mavlink::write_versioned_msg(&mut buf, MavlinkVersion::V2, header, msg).expect("encode");
@@ -65,18 +88,28 @@ impl Gcs {
     /// Receives the next messages of one datagram (or none within 50 ms).
     fn recv_datagram(&mut self) -> Vec<MavMessage> {
         let mut buf = [0u8; 2048];
-        let Ok((n, _)) = self.sock.recv_from(&mut buf) else { return Vec::new() };
+        let Ok((n, _)) = self.sock.recv_from(&mut buf) else {
+            return Vec::new();
+        };
         let mut reader = mavlink::MavlinkReader::new(&buf[..n]);
         let mut out = Vec::new();
         while let Ok((h, m)) = reader.read_any_message::<MavMessage>() {
-            assert_eq!((h.system_id, h.component_id), (1, 1), "every frame comes from sysid 1 / compid 1");
+            assert_eq!(
+                (h.system_id, h.component_id),
+                (1, 1),
+                "every frame comes from sysid 1 / compid 1"
+            );
             out.push(m);
         }
         out
     }
 
     /// Waits up to `timeout_s` wall seconds for a message for which `f` returns Some.
-    pub fn wait<T>(&mut self, timeout_s: f64, mut f: impl FnMut(&MavMessage) -> Option<T>) -> Option<T> {
+    pub fn wait<T>(
+        &mut self,
+        timeout_s: f64,
+        mut f: impl FnMut(&MavMessage) -> Option<T>,
+    ) -> Option<T> {
         let end = Instant::now() + Duration::from_secs_f64(timeout_s);
         while Instant::now() < end {
             for m in self.recv_datagram() {
@@ -112,7 +145,10 @@ impl Gcs {
     }
 
     pub fn set_mode(&mut self, main: u8, sub: u8) -> MavResult {
-        self.command(MavCmd::MAV_CMD_DO_SET_MODE, [1.0, main as f32, sub as f32, 0.0, 0.0, 0.0, 0.0])
+        self.command(
+            MavCmd::MAV_CMD_DO_SET_MODE,
+            [1.0, main as f32, sub as f32, 0.0, 0.0, 0.0, 0.0],
+        )
     }
 
     pub fn heartbeat(&mut self) -> HEARTBEAT_DATA {
@@ -124,7 +160,11 @@ impl Gcs {
     }
 
     /// Waits for a GLOBAL_POSITION_INT matching `f`.
-    pub fn wait_position(&mut self, timeout_s: f64, mut f: impl FnMut(&GLOBAL_POSITION_INT_DATA) -> bool) -> Option<GLOBAL_POSITION_INT_DATA> {
+    pub fn wait_position(
+        &mut self,
+        timeout_s: f64,
+        mut f: impl FnMut(&GLOBAL_POSITION_INT_DATA) -> bool,
+    ) -> Option<GLOBAL_POSITION_INT_DATA> {
         self.wait(timeout_s, |m| match m {
             MavMessage::GLOBAL_POSITION_INT(p) if f(p) => Some(p.clone()),
             _ => None,
@@ -133,7 +173,13 @@ impl Gcs {
 
     pub fn wait_disarmed(&mut self, timeout_s: f64) -> bool {
         self.wait(timeout_s, |m| match m {
-            MavMessage::HEARTBEAT(h) if !h.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED) => Some(()),
+            MavMessage::HEARTBEAT(h)
+                if !h
+                    .base_mode
+                    .contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED) =>
+            {
+                Some(())
+            }
             _ => None,
         })
         .is_some()
@@ -155,10 +201,23 @@ impl Gcs {
     }
 
     pub fn arm_and_take_off(&mut self, height_m: f32) {
-        assert_eq!(self.command(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), MavResult::MAV_RESULT_ACCEPTED);
-        assert_eq!(self.command(MavCmd::MAV_CMD_NAV_TAKEOFF, [0.0, 0.0, 0.0, f32::NAN, f32::NAN, f32::NAN, height_m]), MavResult::MAV_RESULT_ACCEPTED);
+        assert_eq!(
+            self.command(
+                MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+                [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+            ),
+            MavResult::MAV_RESULT_ACCEPTED
+        );
+        assert_eq!(
+            self.command(
+                MavCmd::MAV_CMD_NAV_TAKEOFF,
+                [0.0, 0.0, 0.0, f32::NAN, f32::NAN, f32::NAN, height_m]
+            ),
+            MavResult::MAV_RESULT_ACCEPTED
+        );
         let target_mm = (height_m * 1000.0) as i32;
-        self.wait_position(30.0, |p| (p.relative_alt - target_mm).abs() < 50).expect("reaches takeoff height");
+        self.wait_position(30.0, |p| (p.relative_alt - target_mm).abs() < 50)
+            .expect("reaches takeoff height");
         assert!(self.wait_mode(10.0, HOLD), "HOLD after takeoff");
     }
 

@@ -285,6 +285,11 @@ impl Guidance {
         }
     }
 
+    /// New smoothing limits (a PARAM_SET); a running smoother continues with them.
+    pub fn set_smooth_limits(&mut self, smooth: SmoothLimits) {
+        self.smooth = smooth;
+    }
+
     /// The last reference produced.
     pub fn reference(&self) -> &Reference {
         &self.last

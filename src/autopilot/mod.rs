@@ -98,6 +98,8 @@ pub struct AutopilotParams {
     pub rtl_return_alt_m: f64,
     /// Horizontal cruise speed, m/s [MPC_XY_CRUISE].
     pub cruise_speed_m_s: f64,
+    /// Speed limit of offboard setpoint smoothing, m/s [MPC_XY_VEL_MAX].
+    pub max_speed_m_s: f64,
     /// Climb speed, m/s [MPC_Z_VEL_MAX_UP].
     pub climb_speed_m_s: f64,
     /// Descent speed, m/s [MPC_Z_VEL_MAX_DN].
@@ -126,6 +128,7 @@ impl Default for AutopilotParams {
             takeoff_alt_m: 2.5,
             rtl_return_alt_m: 5.0,
             cruise_speed_m_s: 2.0,
+            max_speed_m_s: 5.0,
             climb_speed_m_s: 1.0,
             descent_speed_m_s: 0.7,
             land_speed_m_s: 0.5,
@@ -208,15 +211,20 @@ fn level(r: &Mat3, yaw: Option<f64>) -> Mat3 {
     *Rotation3::from_euler_angles(0.0, 0.0, yaw.unwrap_or_else(|| yaw_of(r))).matrix()
 }
 
+/// The offboard smoother's limits: bandwidth TS_OFF_W (attitude 1.5x faster), speed MPC_XY_VEL_MAX.
+fn smooth_limits(p: &AutopilotParams) -> SmoothLimits {
+    SmoothLimits {
+        w_position: p.offboard_bandwidth_rad_s,
+        w_attitude: p.offboard_bandwidth_rad_s * 1.5,
+        speed: p.max_speed_m_s,
+        max_attitude_step: 1.0,
+    }
+}
+
 impl Autopilot {
     /// An autopilot for a vehicle standing at `start` (its pose becomes home).
     pub fn new(config: &Config, params: AutopilotParams, start: Pose) -> Autopilot {
-        let smooth = SmoothLimits {
-            w_position: params.offboard_bandwidth_rad_s,
-            w_attitude: params.offboard_bandwidth_rad_s * 1.5,
-            speed: params.cruise_speed_m_s,
-            max_attitude_step: 1.0,
-        };
+        let smooth = smooth_limits(&params);
         Autopilot {
             params,
             mode: FlightMode::Hold,
@@ -251,6 +259,7 @@ impl Autopilot {
     }
     pub fn set_params(&mut self, p: AutopilotParams) {
         self.params = p;
+        self.guidance.set_smooth_limits(smooth_limits(&p));
     }
     pub fn mode(&self) -> FlightMode {
         self.mode
@@ -656,24 +665,20 @@ impl Autopilot {
         let first_is_takeoff = matches!(self.mission.get(first), Some((_, Action::Takeoff { .. })));
         if on_ground && !first_is_takeoff {
             // PX4 inserts a takeoff when a mission starts on the ground.
-            let r = *self.guidance.reference();
-            let z = self.home.p.z + self.params.takeoff_alt_m;
-            self.guidance.go(
-                t,
-                vec![Leg {
-                    pose: Pose {
-                        p: Vec3::new(r.p.x, r.p.y, z),
-                        r: level(&r.r, None),
-                    },
-                    limits: self.limits(),
-                }],
-            );
-            self.item_phase = ItemPhase::Holding {
-                until: f64::INFINITY,
-            };
+            self.automatic_takeoff(t);
             self.task = Task::PlanThenHold;
         }
         Ok(())
+    }
+
+    /// Climbs vertically to MIS_TAKEOFF_ALT before the current mission item; the item starts
+    /// when the climb ends (`Holding { until: inf }` marks this climb).
+    fn automatic_takeoff(&mut self, t: f64) {
+        let r = *self.guidance.reference();
+        let z = self.home.p.z + self.params.takeoff_alt_m;
+        let pose = Pose { p: Vec3::new(r.p.x, r.p.y, z), r: level(&r.r, None) };
+        self.guidance.go(t, vec![Leg { pose, limits: self.limits() }]);
+        self.item_phase = ItemPhase::Holding { until: f64::INFINITY };
     }
 
     /// OFFBOARD: needs a setpoint younger than 0.5 s.
@@ -947,21 +952,7 @@ impl Autopilot {
                 return;
             }
             // Landed in the middle of a mission (e.g. after a land item): take off again.
-            let r = *self.guidance.reference();
-            let z = self.home.p.z + self.params.takeoff_alt_m;
-            self.guidance.go(
-                t,
-                vec![Leg {
-                    pose: Pose {
-                        p: Vec3::new(r.p.x, r.p.y, z),
-                        r: level(&r.r, None),
-                    },
-                    limits: self.limits(),
-                }],
-            );
-            self.item_phase = ItemPhase::Holding {
-                until: f64::INFINITY,
-            };
+            self.automatic_takeoff(t);
             return;
         }
         self.guidance.go(t, legs);

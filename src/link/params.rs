@@ -384,6 +384,7 @@ impl Params {
             takeoff_alt_m: self.get("MIS_TAKEOFF_ALT"),
             rtl_return_alt_m: self.get("RTL_RETURN_ALT"),
             cruise_speed_m_s: self.get("MPC_XY_CRUISE"),
+            max_speed_m_s: self.get("MPC_XY_VEL_MAX"),
             climb_speed_m_s: self.get("MPC_Z_VEL_MAX_UP"),
             descent_speed_m_s: self.get("MPC_Z_VEL_MAX_DN"),
             land_speed_m_s: self.get("MPC_LAND_SPEED"),

@@ -361,3 +361,43 @@ fn mission_file_loaded_at_start_flies_the_thesis_flight_over_the_table() {
         "rotors at r above the table feel the proximity effect: lambda_max {min_lambda_seen}"
     );
 }
+
+#[test]
+fn a_run_writes_the_flight_log_and_a_tlog_of_all_traffic() {
+    let dir = std::env::temp_dir().join(format!("tiltsim-logs-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let sock = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    let sink = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    let config = config_for(sock.local_addr().unwrap(), sink.local_addr().unwrap());
+    let sitl = tiltsim::link::Sitl::start(tiltsim::link::SitlOptions {
+        config,
+        speed: 20.0,
+        mission: None,
+        out_dir: Some(dir.clone()),
+        duration_s: Some(3.0),
+    })
+    .unwrap();
+    let end = std::time::Instant::now() + std::time::Duration::from_secs(10);
+    while !sitl.is_finished() && std::time::Instant::now() < end {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let stats = sitl.stop().unwrap();
+    assert!((stats.sim_time_s - 3.0).abs() < 0.05, "{stats:?}");
+    let csv = std::fs::read_to_string(dir.join("flight.csv")).unwrap();
+    let header = csv.lines().find(|l| !l.starts_with('#')).unwrap();
+    assert!(header.starts_with("t,x,y,z,"), "{header}");
+    let rows = csv.lines().filter(|l| !l.starts_with('#')).count() - 1;
+    assert!((295..=301).contains(&rows), "100 Hz for 3 s: {rows} rows");
+    // tlog: (u64 big-endian µs, frame)*; walk it frame by frame
+    let tlog = std::fs::read(dir.join("traffic.tlog")).unwrap();
+    let (mut at, mut frames) = (0usize, 0usize);
+    while at + 8 + 12 <= tlog.len() {
+        assert_eq!(tlog[at + 8], 0xFD, "a MAVLink 2 frame follows each timestamp");
+        let len = tlog[at + 9] as usize;
+        at += 8 + 12 + len;
+        frames += 1;
+    }
+    assert_eq!(at, tlog.len());
+    assert!(frames > 100, "{frames} frames");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -392,7 +392,11 @@ fn a_run_writes_the_flight_log_and_a_tlog_of_all_traffic() {
     let tlog = std::fs::read(dir.join("traffic.tlog")).unwrap();
     let (mut at, mut frames) = (0usize, 0usize);
     while at + 8 + 12 <= tlog.len() {
-        assert_eq!(tlog[at + 8], 0xFD, "a MAVLink 2 frame follows each timestamp");
+        assert_eq!(
+            tlog[at + 8],
+            0xFD,
+            "a MAVLink 2 frame follows each timestamp"
+        );
         let len = tlog[at + 9] as usize;
         at += 8 + 12 + len;
         frames += 1;

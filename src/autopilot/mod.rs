@@ -676,9 +676,20 @@ impl Autopilot {
     fn automatic_takeoff(&mut self, t: f64) {
         let r = *self.guidance.reference();
         let z = self.home.p.z + self.params.takeoff_alt_m;
-        let pose = Pose { p: Vec3::new(r.p.x, r.p.y, z), r: level(&r.r, None) };
-        self.guidance.go(t, vec![Leg { pose, limits: self.limits() }]);
-        self.item_phase = ItemPhase::Holding { until: f64::INFINITY };
+        let pose = Pose {
+            p: Vec3::new(r.p.x, r.p.y, z),
+            r: level(&r.r, None),
+        };
+        self.guidance.go(
+            t,
+            vec![Leg {
+                pose,
+                limits: self.limits(),
+            }],
+        );
+        self.item_phase = ItemPhase::Holding {
+            until: f64::INFINITY,
+        };
     }
 
     /// OFFBOARD: needs a setpoint younger than 0.5 s.
@@ -718,7 +729,7 @@ impl Autopilot {
         self.last_t = t;
         let tel = vehicle.telemetry();
         if vehicle.is_armed() {
-            self.watch_ground(t, &tel, vehicle);
+            self.watch_ground(t, vehicle);
         }
         match self.mode {
             FlightMode::Offboard => self.update_offboard(t, dt, vehicle),
@@ -737,7 +748,7 @@ impl Autopilot {
     }
 
     /// Auto-disarm after landing and after arming without takeoff.
-    fn watch_ground(&mut self, t: f64, tel: &Telemetry, vehicle: &mut SimVehicle) {
+    fn watch_ground(&mut self, t: f64, vehicle: &mut SimVehicle) {
         if Self::in_air(vehicle) {
             self.flown_since_arming = true;
             self.landed_since = None;
@@ -761,7 +772,6 @@ impl Autopilot {
             self.text(false, "Disarmed: no takeoff after arming");
             self.do_disarm(vehicle, "auto-disarm before takeoff");
         }
-        let _ = tel;
     }
 
     fn update_task(&mut self, t: f64, vehicle: &mut SimVehicle) {

@@ -1,6 +1,7 @@
 //! Per-link telemetry streams: which messages, how often (in sim time), and
 //! SET/GET_MESSAGE_INTERVAL (spec sec. 3, 9).
 
+use crate::config::link::STREAM_KEYS;
 use crate::time::SimTime;
 
 /// A periodically sent telemetry stream.
@@ -83,31 +84,9 @@ impl Stream {
         }
     }
 
-    /// The key in `[link.<name>.rates_hz]`.
+    /// The key in `[link.<name>.rates_hz]` (the config lists them in the order of [`Stream::ALL`]).
     pub fn key(self) -> &'static str {
-        match self {
-            Stream::Heartbeat => "heartbeat",
-            Stream::SysStatus => "sys_status",
-            Stream::SystemTime => "system_time",
-            Stream::BatteryStatus => "battery_status",
-            Stream::GpsRawInt => "gps_raw_int",
-            Stream::GlobalPositionInt => "global_position_int",
-            Stream::LocalPositionNed => "local_position_ned",
-            Stream::Attitude => "attitude",
-            Stream::AttitudeQuaternion => "attitude_quaternion",
-            Stream::ExtendedSysState => "extended_sys_state",
-            Stream::HomePosition => "home_position",
-            Stream::VfrHud => "vfr_hud",
-            Stream::Altitude => "altitude",
-            Stream::MissionCurrent => "mission_current",
-            Stream::PositionTargetLocalNed => "position_target_local_ned",
-            Stream::AttitudeTarget => "attitude_target",
-            Stream::DistanceSensor => "distance_sensor",
-            Stream::ActuatorOutputStatus => "actuator_output_status",
-            Stream::EscStatus => "esc_status",
-            Stream::NamedValues => "named_value_float",
-            Stream::Proximity => "debug_float_array",
-        }
+        STREAM_KEYS[StreamTable::index(self)]
     }
 
     pub fn from_message_id(id: u32) -> Option<Stream> {
@@ -210,6 +189,13 @@ impl StreamTable {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_stream_has_its_config_key() {
+        assert_eq!(Stream::ALL.len(), STREAM_KEYS.len());
+        assert_eq!(Stream::GlobalPositionInt.key(), "global_position_int");
+        assert_eq!(Stream::Proximity.key(), "debug_float_array");
+    }
 
     #[test]
     fn rates_are_kept_in_sim_time_and_changeable() {

@@ -8,7 +8,7 @@ use mavlink::dialects::common::*;
 use super::battery::Battery;
 use super::codec::{self, Inbound, RawCommand};
 use super::commands::{self, CommandContext, Request};
-use super::convert::{self, GeoFrame};
+use super::convert::GeoFrame;
 use super::identity::{self, RequestedMode};
 use super::mission_items::{self, ItemContext};
 use super::mission_proto::{MissionOut, MissionProto, Peer};
@@ -579,7 +579,7 @@ impl MavVehicle {
                 Ok(())
             }
             Request::RequestMessage(id) => {
-                return self.request_message(id, link, vehicle, followups);
+                return self.request_message(id, vehicle, followups);
             }
             Request::SetMessageInterval {
                 message_id,
@@ -622,7 +622,6 @@ impl MavVehicle {
     fn request_message(
         &mut self,
         id: u32,
-        link: usize,
         vehicle: &SimVehicle,
         followups: &mut Vec<MavMessage>,
     ) -> MavResult {
@@ -636,7 +635,6 @@ impl MavVehicle {
                 None => return MavResult::MAV_RESULT_UNSUPPORTED,
             },
         }
-        let _ = link;
         MavResult::MAV_RESULT_ACCEPTED
     }
 
@@ -831,10 +829,5 @@ impl MavVehicle {
     /// The mission state as MISSION_CURRENT reports it.
     pub fn mission_state(&self) -> MissionState {
         self.autopilot.mission_state()
-    }
-
-    /// NED position of the vehicle as LOCAL_POSITION_NED reports it (for logs).
-    pub fn ned_position(vehicle: &SimVehicle) -> [f32; 3] {
-        convert::ned_from_world(&vehicle.pose().p)
     }
 }

@@ -245,7 +245,7 @@ fn rtl_climbs_returns_lands_and_disarms() {
 
 #[test]
 fn offboard_holds_position_while_rolled_10_degrees() {
-    let mut g = Gcs::start(10.0, None);
+    let mut g = Gcs::start(4.0, None);
     g.arm_and_take_off(2.0);
     let position = MavMessage::SET_POSITION_TARGET_LOCAL_NED(SET_POSITION_TARGET_LOCAL_NED_DATA {
         x: 1.0,

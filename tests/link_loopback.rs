@@ -232,7 +232,7 @@ fn set_message_interval_changes_the_rate_on_this_link() {
 
 #[test]
 fn ned_at_the_boundary_north_west_up_and_heading() {
-    let mut g = Gcs::start(10.0, None);
+    let mut g = Gcs::start(4.0, None);
     g.arm_and_take_off(2.0);
     let local = g.wait(5.0, |m| match m {
         MavMessage::LOCAL_POSITION_NED(l) => Some(l.clone()),
@@ -264,7 +264,7 @@ fn ned_at_the_boundary_north_west_up_and_heading() {
     }
     assert_eq!(g.set_mode(6, 0), MavResult::MAV_RESULT_ACCEPTED);
     let mut climbing_vz_seen = false;
-    let end = std::time::Instant::now() + std::time::Duration::from_secs(15);
+    let end = std::time::Instant::now() + std::time::Duration::from_secs(8);
     let mut last = None;
     while std::time::Instant::now() < end {
         g.send(&north_west);

@@ -1,4 +1,4 @@
-"""MAVProxy headless on the GCS link: fetch the parameters, set one, arm and take off.
+"""MAVProxy headless on the GCS link: fetch the parameters, set one, arm, take off and land.
 Commands go in on stdin; MAVProxy 1.8.75 only reads stdin without --non-interactive.
 MAVProxy forwards the vehicle's traffic to a pymavlink listener (--out), which checks the outcome."""
 import subprocess
@@ -43,7 +43,12 @@ def test_mavproxy_loads_params_arms_and_takes_off(sitl_factory, listener_factory
         cmd("takeoff 3")  # NAV_TAKEOFF param7 = 3: relative (the spec's heuristic)
         wait_until(lambda: "GLOBAL_POSITION_INT" in watch.latest and abs(watch.latest["GLOBAL_POSITION_INT"].relative_alt - 3000) < 50,
                    60, "3 m above home")
-        assert watch.energy and watch.energy[-1] > 0.0
+        cmd("long NAV_LAND")  # COMMAND_LONG MAV_CMD_NAV_LAND
+        wait_until(lambda: not (watch.latest["HEARTBEAT"].base_mode & 128), 60, "landed and auto-disarmed")
+        assert abs(watch.latest["GLOBAL_POSITION_INT"].relative_alt) < 100, "on the ground"
+        assert watch.latest["EXTENDED_SYS_STATE"].landed_state == 1, "ON_GROUND"
+        e = watch.energy
+        assert e and e[-1] > 1.0 and all(b >= a for a, b in zip(e, e[1:])), "energy grows: %s" % e[-3:]
         received = [l for l in lines if "Received" in l and "parameters" in l]
         assert received, lines[-20:]
     except AssertionError:

@@ -97,8 +97,9 @@ def test_mavsdk_four_waypoint_mission_then_rtl(sitl_factory, listener_factory):
     assert any("Mission finished" in t for t in gcs.texts)
 
 
-def test_mavsdk_offboard_square_tracks_positions(sitl_factory):
+def test_mavsdk_offboard_square_tracks_positions(sitl_factory, listener_factory):
     sitl = sitl_factory(SPEED)
+    gcs = listener_factory(sitl.gcs_port)
 
     async def fly():
         mavsdk, system = await connect(sitl.api_port)
@@ -127,10 +128,14 @@ def test_mavsdk_offboard_square_tracks_positions(sitl_factory):
         mode = await first(telemetry.subscribe_flight_mode())
         await action.land()
         await wait_disarmed(telemetry, 60.0)
+        final = await first(telemetry.subscribe_position())
         mavsdk.destroy()
-        return errors, heading, mode
+        return errors, heading, mode, final
 
-    errors, heading, mode = asyncio.run(fly())
+    errors, heading, mode, final = asyncio.run(fly())
     assert max(errors) < 0.05, "each corner reached within 5 cm: %s" % errors
     assert abs(heading.heading_deg - 90.0) < 1.0, "yaw 90 deg NED = facing East: %s" % heading
     assert mode.name == "HOLD", mode
+    assert abs(final.relative_altitude_m) < 0.1, "landed: %s" % final
+    e = gcs.energy
+    assert len(e) > 5 and e[-1] > 1.0 and all(b >= a for a, b in zip(e, e[1:])), "energy grows: %s" % e[-3:]

@@ -77,7 +77,8 @@ pub fn mode_from_custom(custom_mode: u32) -> RequestedMode {
     )
 }
 
-pub fn heartbeat(mode: FlightMode, armed: bool, flying: bool) -> MavMessage {
+/// HEARTBEAT; system_status is ACTIVE while armed, as PX4 reports it.
+pub fn heartbeat(mode: FlightMode, armed: bool) -> MavMessage {
     let mut base = MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
         | MavModeFlag::MAV_MODE_FLAG_STABILIZE_ENABLED
         | MavModeFlag::MAV_MODE_FLAG_GUIDED_ENABLED;
@@ -89,7 +90,7 @@ pub fn heartbeat(mode: FlightMode, armed: bool, flying: bool) -> MavMessage {
         mavtype: MavType::MAV_TYPE_HEXAROTOR,
         autopilot: MavAutopilot::MAV_AUTOPILOT_PX4,
         base_mode: base,
-        system_status: if flying {
+        system_status: if armed {
             MavState::MAV_STATE_ACTIVE
         } else {
             MavState::MAV_STATE_STANDBY

@@ -37,7 +37,6 @@ pub struct View<'a> {
     pub tel: &'a Telemetry,
     pub mode: FlightMode,
     pub armed: bool,
-    pub in_air: bool,
     pub landed_state: MavLandedState,
     pub home: Pose,
     pub geo: GeoFrame,
@@ -141,7 +140,7 @@ pub fn messages(stream: Stream, v: &View) -> Vec<MavMessage> {
     let global = v.geo.to_global(&t.p_w);
     let rel_alt_mm = convert::mm(t.p_w.z - v.home.p.z);
     let msg = match stream {
-        Stream::Heartbeat => identity::heartbeat(v.mode, v.armed, v.in_air),
+        Stream::Heartbeat => identity::heartbeat(v.mode, v.armed),
         Stream::SysStatus => {
             let health = if v.prearm_ok {
                 SENSORS | PREARM_CHECK

@@ -695,11 +695,7 @@ impl MavVehicle {
     fn on_event(&mut self, e: Event, vehicle: &SimVehicle) {
         match e {
             Event::ModeChanged(_) | Event::Armed | Event::Disarmed { .. } => {
-                let hb = identity::heartbeat(
-                    self.autopilot.mode(),
-                    vehicle.is_armed(),
-                    vehicle.is_armed(),
-                );
+                let hb = identity::heartbeat(self.autopilot.mode(), vehicle.is_armed());
                 self.send_all(&hb);
                 match e {
                     Event::Armed => self.text_all(false, "Armed"),
@@ -809,7 +805,6 @@ impl MavVehicle {
             tel,
             mode: self.autopilot.mode(),
             armed: vehicle.is_armed(),
-            in_air: matches!(vehicle.phase(), Phase::SpoolUp | Phase::Flying),
             landed_state: self.landed_state(vehicle),
             home: self.autopilot.home(),
             geo: self.geo,

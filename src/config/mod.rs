@@ -361,7 +361,17 @@ pub fn read_document(doc: &Table, origins: &Origins) -> Result<Config, ConfigErr
     let model = model::read_model(doc, origins, &mut issues, vehicle.rotor_count);
     let link = link::read_link(doc, origins, &mut issues);
     for key in doc.keys() {
-        if !["vehicle", "controller", "world", "sim", "plant", "model", "link"].contains(&key.as_str()) {
+        if ![
+            "vehicle",
+            "controller",
+            "world",
+            "sim",
+            "plant",
+            "model",
+            "link",
+        ]
+        .contains(&key.as_str())
+        {
             issues.push(ConfigIssue {
                 file: origins.file_of(key).to_string(),
                 key: key.clone(),

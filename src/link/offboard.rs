@@ -227,7 +227,11 @@ mod tests {
 
     #[test]
     fn global_setpoints_are_above_home_or_amsl() {
-        let geo = GeoFrame { lat_deg: 47.0, lon_deg: 8.0, alt_amsl_m: 500.0 };
+        let geo = GeoFrame {
+            lat_deg: 47.0,
+            lon_deg: 8.0,
+            alt_amsl_m: 500.0,
+        };
         let north_10m = GeoFrame::e7_from_deg(47.0 + (10.0f64 / 6_371_000.0).to_degrees());
         let mut m = SET_POSITION_TARGET_GLOBAL_INT_DATA {
             lat_int: north_10m,
@@ -242,7 +246,10 @@ mod tests {
         m.coordinate_frame = MavFrame::MAV_FRAME_GLOBAL_INT;
         m.alt = 503.0;
         let sp = global_int(&m, &geo, 0.1).unwrap();
-        assert!((sp.p.unwrap().z - 3.0).abs() < 1e-4 && sp.yaw.is_none(), "{sp:?}");
+        assert!(
+            (sp.p.unwrap().z - 3.0).abs() < 1e-4 && sp.yaw.is_none(),
+            "{sp:?}"
+        );
     }
 
     #[test]

@@ -42,6 +42,7 @@ pub mod autopilot;
 pub mod bench;
 pub mod config;
 pub mod control;
+pub mod ident;
 pub mod link;
 pub mod log;
 pub mod model;

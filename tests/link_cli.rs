@@ -1,0 +1,60 @@
+//! `tiltsim run` as a process: starts the SITL, sends heartbeats, stops at --duration.
+
+use std::net::UdpSocket;
+use std::time::Duration;
+
+#[test]
+fn tiltsim_run_starts_the_sitl_and_stops_at_the_duration() {
+    let gcs = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let api = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let dir = std::env::temp_dir().join(format!("tiltsim-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = dir.join("ports.toml");
+    std::fs::write(
+        &cfg,
+        format!(
+            "[link.gcs]\nlocal_port = 0\nremote = \"{}\"\n[link.api]\nlocal_port = 0\nremote = \"{}\"\n",
+            gcs.local_addr().unwrap(),
+            api.local_addr().unwrap()
+        ),
+    )
+    .unwrap();
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_tiltsim"))
+        .args([
+            "--config",
+            cfg.to_str().unwrap(),
+            "run",
+            "--speed",
+            "10",
+            "--duration",
+            "3",
+            "--instance",
+            "2",
+        ])
+        .arg("--out")
+        .arg(dir.join("run"))
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    gcs.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+    let mut buf = [0u8; 512];
+    let (n, _) = gcs.recv_from(&mut buf).expect("a frame from the SITL");
+    let mut reader = mavlink::MavlinkReader::new(&buf[..n]);
+    let (header, _) = reader
+        .read_any_message::<mavlink::dialects::common::MavMessage>()
+        .expect("valid MAVLink");
+    assert_eq!(header.system_id, 3, "--instance 2 is system id 3");
+    let out = child.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("sim 3.0 s in"),
+        "the run reports its sim time: {stderr}"
+    );
+    assert!(dir.join("run/flight.csv").exists() && dir.join("run/traffic.tlog").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -139,7 +139,7 @@ pub fn decode_datagram(bytes: &[u8]) -> Decoded {
 }
 
 /// Writes one MAVLink 2 frame (unsigned) around a payload.
-fn frame_v2(header: &MavHeader, msgid: u32, extra_crc: u8, payload: &[u8]) -> Vec<u8> {
+pub(crate) fn frame_v2(header: &MavHeader, msgid: u32, extra_crc: u8, payload: &[u8]) -> Vec<u8> {
     // MAVLink 2 drops trailing zero bytes of the payload (at least one byte stays).
     let mut len = payload.len();
     while len > 1 && payload[len - 1] == 0 {

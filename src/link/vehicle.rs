@@ -826,3 +826,108 @@ impl MavVehicle {
         self.autopilot.mission_state()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::default_config;
+    use mavlink::Message;
+    use proptest::prelude::*;
+
+    /// Message ids the vehicle handles, so that random payloads reach every handler.
+    const HANDLED: [u32; 20] = [
+        0, 11, 20, 21, 23, 39, 40, 41, 43, 44, 45, 47, 51, 73, 75, 76, 82, 84, 86, 111,
+    ];
+
+    fn vehicle() -> (SimVehicle, MavVehicle) {
+        let c = default_config().unwrap();
+        let v = SimVehicle::on_ground(&c, 0.0, 0.0, 0.0).unwrap();
+        let m = MavVehicle::new(&c, &v, 0);
+        (v, m)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(300))]
+
+        /// CRC-valid frames with arbitrary payloads (NaN, huge values, bad enums) addressed to us,
+        /// and raw noise, never panic; the vehicle keeps stepping.
+        #[test]
+        fn arbitrary_frames_never_panic(frames in prop::collection::vec((0usize..HANDLED.len(), prop::collection::vec(any::<u8>(), 0..60)), 1..20),
+                                        noise in prop::collection::vec(any::<u8>(), 0..300)) {
+            let (mut v, mut m) = vehicle();
+            let header = MavHeader { system_id: 255, component_id: 190, sequence: 0 };
+            for (k, mut payload) in frames {
+                let id = HANDLED[k];
+                // Address the frames to us, so that they reach the handlers.
+                let bytes = if id == 75 || id == 76 {
+                    payload.resize(33, 0);
+                    payload[30] = 1;
+                    payload[31] = 1;
+                    codec::frame_v2(&header, id, MavMessage::extra_crc(id), &payload)
+                } else {
+                    match MavMessage::parse(mavlink::MavlinkVersion::V2, id, &payload) {
+                        Ok(mut msg) => {
+                            if let Some(t) = msg.target_system_id_mut() { *t = 1; }
+                            codec::encode(&header, &msg)
+                        }
+                        Err(_) => codec::frame_v2(&header, id, MavMessage::extra_crc(id), &payload),
+                    }
+                };
+                m.receive(0, &bytes, &mut v);
+                m.before_step(&mut v);
+                v.step();
+                m.after_step(&v);
+            }
+            m.receive(1, &noise, &mut v);
+            for _ in 0..50 {
+                m.before_step(&mut v);
+                v.step();
+                m.after_step(&v);
+            }
+            let _ = m.take_outgoing();
+        }
+    }
+
+    #[test]
+    fn an_arm_command_is_acked_to_the_sender_and_the_heartbeat_follows() {
+        let (mut v, mut m) = vehicle();
+        let header = MavHeader {
+            system_id: 255,
+            component_id: 190,
+            sequence: 0,
+        };
+        let arm = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            param1: 1.0,
+            command: MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+            target_system: 1,
+            target_component: 1,
+            ..Default::default()
+        });
+        m.receive(0, &codec::encode(&header, &arm), &mut v);
+        m.before_step(&mut v);
+        v.step();
+        m.after_step(&v);
+        let out: Vec<MavMessage> = m
+            .take_outgoing()
+            .iter()
+            .filter_map(|o| {
+                mavlink::MavlinkReader::new(&o.bytes[..])
+                    .read_any_message::<MavMessage>()
+                    .ok()
+                    .map(|x| x.1)
+            })
+            .collect();
+        let ack = out.iter().find_map(|x| match x {
+            MavMessage::COMMAND_ACK(a) => Some(a.clone()),
+            _ => None,
+        });
+        let ack = ack.expect("an ACK");
+        assert_eq!(
+            (ack.result, ack.target_system, ack.target_component),
+            (MavResult::MAV_RESULT_ACCEPTED, 255, 190)
+        );
+        assert!(out.iter().any(|x| matches!(x, MavMessage::HEARTBEAT(h) if h.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED))));
+        assert!(v.is_armed());
+        let _ = out.iter().map(|x| x.message_id()).count();
+    }
+}

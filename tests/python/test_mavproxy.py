@@ -35,6 +35,8 @@ def test_mavproxy_loads_params_arms_and_takes_off(sitl_factory, listener_factory
     try:
         wait_until(lambda: said("online system 1"), 30, "MAVProxy to see the vehicle")
         wait_until(lambda: said("Received") and said("parameters"), 60, "the parameter list")
+        # 10 s of sim before the pre-flight auto-disarm is only 2 s of wall time at 5x: widen it
+        cmd("param set COM_DISARM_PRFLT 30")
         cmd("param set MIS_TAKEOFF_ALT 3.5")
         wait_until(lambda: "PARAM_VALUE" in watch.latest and watch.latest["PARAM_VALUE"].param_id == "MIS_TAKEOFF_ALT"
                    and abs(watch.latest["PARAM_VALUE"].param_value - 3.5) < 1e-6, 20, "the param echo")

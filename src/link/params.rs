@@ -179,7 +179,7 @@ pub const TABLE: &[ParamSpec] = &[
         1.0,
         1.0,
         250.0,
-        "MAVLink system id (takes effect on restart)",
+        "MAVLink system id; read only (link.system_id, --instance)",
     ),
     i(
         "MAV_TYPE",
@@ -318,6 +318,11 @@ impl Params {
         let spec = TABLE.get(index).ok_or(SetError::Unknown)?;
         if !value.is_finite() {
             return Err(SetError::NotFinite);
+        }
+        // The system id comes from the configuration and is never persisted: refuse changes.
+        if spec.name == "MAV_SYS_ID" && value != self.values[index] {
+            let v = self.values[index];
+            return Err(SetError::OutOfRange { min: v, max: v });
         }
         let value = if spec.kind == Kind::Int {
             value.round()

@@ -6,6 +6,7 @@
 //! the dotted key and the reason.
 
 pub mod effects;
+pub mod link;
 pub mod model;
 pub mod plant;
 pub(crate) mod reader;
@@ -28,7 +29,7 @@ pub use reader::Origins as KeyOrigins;
 pub const MODEL_DEFAULTS: &str = include_str!("../../config/model.toml");
 
 /// The embedded default files, in load order.
-pub const DEFAULT_FILES: [(&str, &str); 6] = [
+pub const DEFAULT_FILES: [(&str, &str); 7] = [
     (
         "config/vehicle.toml",
         include_str!("../../config/vehicle.toml"),
@@ -41,6 +42,7 @@ pub const DEFAULT_FILES: [(&str, &str); 6] = [
     ("config/sim.toml", include_str!("../../config/sim.toml")),
     ("config/plant.toml", include_str!("../../config/plant.toml")),
     ("config/model.toml", MODEL_DEFAULTS),
+    ("config/link.toml", include_str!("../../config/link.toml")),
 ];
 
 /// One problem found in the configuration.
@@ -289,6 +291,8 @@ pub struct Config {
     pub plant: PlantConfig,
     /// The controller's model beyond `vehicle` (`[model]`, or a `--model` file).
     pub model: ModelConfig,
+    /// MAVLink links, identity, stream rates, battery and failsafes (`[link]`).
+    pub link: link::LinkConfig,
 }
 
 impl Config {
@@ -355,8 +359,19 @@ pub fn read_document(doc: &Table, origins: &Origins) -> Result<Config, ConfigErr
     let sim = read_sim(doc, origins, &mut issues);
     let plant = plant::read_plant(doc, origins, &mut issues, vehicle.rotor_count);
     let model = model::read_model(doc, origins, &mut issues, vehicle.rotor_count);
+    let link = link::read_link(doc, origins, &mut issues);
     for key in doc.keys() {
-        if !["vehicle", "controller", "world", "sim", "plant", "model"].contains(&key.as_str()) {
+        if ![
+            "vehicle",
+            "controller",
+            "world",
+            "sim",
+            "plant",
+            "model",
+            "link",
+        ]
+        .contains(&key.as_str())
+        {
             issues.push(ConfigIssue {
                 file: origins.file_of(key).to_string(),
                 key: key.clone(),
@@ -372,6 +387,7 @@ pub fn read_document(doc: &Table, origins: &Origins) -> Result<Config, ConfigErr
             sim,
             plant,
             model,
+            link,
         })
     } else {
         Err(ConfigError::Invalid(issues))
@@ -710,7 +726,7 @@ fn read_sim(doc: &Table, origins: &Origins, issues: &mut Vec<ConfigIssue>) -> Si
         ("control_rate_hz", c.control_rate_hz),
         ("log_rate_hz", c.log_rate_hz),
     ] {
-        if rate == 0 || c.physics_rate_hz % rate != 0 {
+        if rate == 0 || !c.physics_rate_hz.is_multiple_of(rate) {
             s.problem(
                 key,
                 format!(

@@ -928,6 +928,5 @@ mod tests {
         );
         assert!(out.iter().any(|x| matches!(x, MavMessage::HEARTBEAT(h) if h.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED))));
         assert!(v.is_armed());
-        let _ = out.iter().map(|x| x.message_id()).count();
     }
 }

@@ -117,3 +117,35 @@ fn an_effect_outside_the_library_is_not_given_a_wrong_name() {
         "the residual follows the speed on fz, the report says {follows:?}"
     );
 }
+
+#[test]
+fn quadrotor_rotor_drag_from_thrust_columns_and_differentiated_velocity() {
+    // no accelerometer: the specific force comes from d/dt of the logged velocity
+    let v = quad();
+    let truth = QuadTruth {
+        rotor_drag: 4e-4,
+        no_accelerometer: true,
+        ..noisy(7)
+    };
+    let log = quad_log(&v, &truth, 60.0, 100.0, Actuators::Thrust);
+    let r = run(
+        &[log],
+        &v,
+        &IdentifyOptions::default(),
+        &temp_dir("quad-vel"),
+    )
+    .unwrap()
+    .report;
+    show(&r);
+    assert_eq!(
+        r.logs[0].acceleration,
+        tiltsim::ident::signals::AccelerationSource::DifferentiatedVelocity
+    );
+    assert_eq!(
+        r.logs[0].actuators,
+        tiltsim::ident::signals::ActuatorSource::Thrust
+    );
+    let e = effect(&r, "rotor_drag", None);
+    assert_close("rotor drag", e.parameters["coefficient"], 4e-4, 0.2);
+    assert_reduces(&r, 50.0);
+}

@@ -27,6 +27,8 @@ pub struct QuadTruth {
     pub accel_noise: f64,
     pub gyro_noise: f64,
     pub seed: u64,
+    /// Leave out the accelerometer columns (identification then differentiates velocity).
+    pub no_accelerometer: bool,
 }
 
 /// Which actuator columns the log carries.
@@ -36,6 +38,8 @@ pub enum Actuators {
     RotorSpeed,
     /// u_i with the vehicle's thrust map T = c2 u^2.
     Command,
+    /// thrust_i, N.
+    Thrust,
 }
 
 /// Position of the trajectory and its first two derivatives at t: a figure of sines over
@@ -193,11 +197,15 @@ pub fn quad_log(
         s * n
     };
     let mut csv = String::from(
-        "# source: synthetic quadrotor X (tests/common/quad.rs)\nt,x,y,z,vx,vy,vz,qw,qx,qy,qz,wx,wy,wz,ax,ay,az",
+        "# source: synthetic quadrotor X (tests/common/quad.rs)\nt,x,y,z,vx,vy,vz,qw,qx,qy,qz,wx,wy,wz",
     );
+    if !truth.no_accelerometer {
+        csv.push_str(",ax,ay,az");
+    }
     let prefix = match actuators {
         Actuators::RotorSpeed => "omega",
         Actuators::Command => "u",
+        Actuators::Thrust => "thrust",
     };
     for i in 1..=4 {
         csv.push_str(&format!(",{prefix}_{i}"));
@@ -227,15 +235,20 @@ pub fn quad_log(
             omega.x + noise(truth.gyro_noise),
             omega.y + noise(truth.gyro_noise),
             omega.z + noise(truth.gyro_noise),
-            spec.x + noise(truth.accel_noise),
-            spec.y + noise(truth.accel_noise),
-            spec.z + noise(truth.accel_noise),
         ];
+        if !truth.no_accelerometer {
+            row.extend([
+                spec.x + noise(truth.accel_noise),
+                spec.y + noise(truth.accel_noise),
+                spec.z + noise(truth.accel_noise),
+            ]);
+        }
         for w in now.omega_sq {
             row.push(match actuators {
                 Actuators::RotorSpeed => w.max(0.0).sqrt(),
                 // T = c2 u^2 = c_f Omega
                 Actuators::Command => (geom.c_f * w.max(0.0) / thrust_map.coefficients_n[2]).sqrt(),
+                Actuators::Thrust => geom.c_f * w.max(0.0),
             });
         }
         let line: Vec<String> = row.iter().map(|x| format!("{x}")).collect();

@@ -45,6 +45,10 @@ struct RunArgs {
     /// Directory for this run's flight.csv and traffic.tlog (default: <link.out_dir>/<timestamp>-<instance>).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// MAVLink 2 signing key: 32 raw bytes, or a passphrase hashed with SHA-256 (overrides
+    /// link.signing.key_file). Frames out are signed; unsigned commands are refused.
+    #[arg(long)]
+    signing_key: Option<PathBuf>,
 }
 
 #[derive(Subcommand)]
@@ -220,6 +224,9 @@ fn run_sitl(
     args: RunArgs,
 ) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
     config.link = config.link.for_instance(args.instance);
+    if let Some(key) = &args.signing_key {
+        config.link.signing.key_file = key.display().to_string();
+    }
     let out_dir = (!args.no_log).then(|| {
         args.out.clone().unwrap_or_else(|| {
             let stamp = std::time::SystemTime::now()

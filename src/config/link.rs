@@ -56,6 +56,18 @@ pub struct BatteryConfig {
     pub efficiency: f64,
 }
 
+/// `[link.signing]`: MAVLink 2 message signing (docs/mavlink.md, "Message signing").
+#[derive(Clone, Debug, PartialEq)]
+pub struct SigningSettings {
+    /// File with the key: 32 raw bytes, or a passphrase hashed with SHA-256. Empty: no key,
+    /// unsigned traffic accepted (`--signing-key FILE` overrides it).
+    pub key_file: String,
+    /// Message names accepted unsigned while a key is set.
+    pub allow_unsigned: Vec<String>,
+    /// Whether SETUP_SIGNING may set or clear the key over the link.
+    pub allow_setup_signing: bool,
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct LinkConfig {
     pub system_id: u8,
@@ -68,6 +80,7 @@ pub struct LinkConfig {
     pub flight_log: bool,
     pub out_dir: String,
     pub battery: BatteryConfig,
+    pub signing: SigningSettings,
     pub endpoints: Vec<EndpointConfig>,
 }
 
@@ -176,6 +189,16 @@ pub(crate) fn read_link(
         b.finish();
         c
     };
+    let signing = {
+        let mut g = s.section("signing");
+        let c = SigningSettings {
+            key_file: g.string("key_file"),
+            allow_unsigned: g.string_array("allow_unsigned"),
+            allow_setup_signing: g.bool("allow_setup_signing"),
+        };
+        g.finish();
+        c
+    };
     let endpoints = vec![read_endpoint(&mut s, "gcs"), read_endpoint(&mut s, "api")];
     s.finish();
     LinkConfig {
@@ -189,6 +212,7 @@ pub(crate) fn read_link(
         flight_log,
         out_dir,
         battery,
+        signing,
         endpoints,
     }
 }

@@ -113,12 +113,24 @@ fn raw_parts(raw: &MAVLinkMessageRaw) -> (MavHeader, usize) {
 
 /// Splits a datagram into frames. Never panics, whatever the bytes.
 pub fn decode_datagram(bytes: &[u8]) -> Decoded {
+    decode_datagram_checked(bytes, |_| true)
+}
+
+/// As [`decode_datagram`], but only frames `accept` lets through are decoded (signing); the
+/// others are skipped without counting as garbage (`accept` counts them).
+pub fn decode_datagram_checked(
+    bytes: &[u8],
+    mut accept: impl FnMut(&MAVLinkMessageRaw) -> bool,
+) -> Decoded {
     let mut out = Decoded::default();
     let mut reader = mavlink::MavlinkReader::new(bytes);
     let mut used = 0usize;
     while let Ok(raw) = reader.read_any_raw_message::<MavMessage>() {
         let (header, len) = raw_parts(&raw);
         used += len;
+        if !accept(&raw) {
+            continue;
+        }
         let id = raw.message_id();
         if id == COMMAND_LONG_ID || id == COMMAND_INT_ID {
             if let Some(c) = raw_command(id, raw.payload()) {

@@ -20,6 +20,7 @@ pub mod mission_items;
 pub mod mission_proto;
 pub mod offboard;
 pub mod params;
+pub mod signing;
 pub mod sitl;
 pub mod streams;
 pub mod telemetry;

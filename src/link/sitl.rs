@@ -8,7 +8,7 @@
 use std::fs::File;
 use std::io::BufWriter;
 use std::net::SocketAddr;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, sync_channel};
@@ -18,6 +18,7 @@ use std::time::{Duration, Instant};
 use tokio::sync::mpsc;
 
 use super::mission_file;
+use super::signing::{self, Signing};
 use super::tlog::{TlogWriter, unix_now_us};
 use super::transport::{self, Datagram, TransportStats};
 use super::vehicle::{BadInput, MavVehicle};
@@ -51,6 +52,8 @@ pub enum SitlError {
     Mission(String),
     #[error("cannot start a thread: {0}")]
     Thread(std::io::Error),
+    #[error("signing: {0}")]
+    Signing(String),
     #[error("--speed must be > 0, got {0}")]
     Speed(f64),
 }
@@ -111,6 +114,12 @@ impl Sitl {
             return Err(SitlError::Speed(opts.speed));
         }
         let lc = &opts.config.link;
+        let key = match lc.signing.key_file.as_str() {
+            "" => None,
+            f => Some(signing::key_from_file(Path::new(f)).map_err(SitlError::Signing)?),
+        };
+        let signing =
+            Signing::new(&lc.signing, key, lc.endpoints.len()).map_err(SitlError::Signing)?;
         let mut links = Vec::new();
         let mut local_addrs = Vec::new();
         for e in &lc.endpoints {
@@ -134,6 +143,13 @@ impl Sitl {
         let mut vehicle = SimVehicle::on_ground(&opts.config, x, y, lc.start_yaw_deg.to_radians())?;
         let epoch = unix_now_us();
         let mut mav = MavVehicle::new(&opts.config, &vehicle, epoch);
+        if signing.is_enabled() {
+            tracing::info!(
+                "MAVLink 2 signing on: unsigned frames refused except {:?}",
+                lc.signing.allow_unsigned
+            );
+        }
+        mav.set_signing(signing);
         if let Some(path) = &opts.mission {
             let items = mission_file::load(path).map_err(SitlError::Mission)?;
             let n = items.len();

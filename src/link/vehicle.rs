@@ -14,6 +14,7 @@ use super::mission_items::{self, ItemContext};
 use super::mission_proto::{MissionOut, MissionProto, Peer};
 use super::offboard;
 use super::params::{self, ParamReply, Params};
+use super::signing::{self, Signing};
 use super::streams::{Stream, StreamTable};
 use super::telemetry::{self, MissionView, View};
 use crate::autopilot::{Autopilot, Event, FlightMode, MissionState, Refusal};
@@ -45,6 +46,10 @@ pub struct BadInput {
     pub bad_commands: u32,
     /// Mission uploads refused or timed out.
     pub bad_missions: u32,
+    /// Unsigned frames refused while signing is on (not on the allow-unsigned list).
+    pub unsigned: u32,
+    /// Frames with a wrong signature, or a replayed or too old timestamp.
+    pub bad_signature: u32,
 }
 
 /// Enter/leave hysteresis of the proximity STATUSTEXT, on lambda_max.
@@ -72,6 +77,7 @@ pub struct MavVehicle {
     unix_epoch_at_start_us: u64,
     rotor_speed_max_rad_s: f64,
     last_energy_t: SimTime,
+    signing: Signing,
 }
 
 fn mav_result(r: &Result<(), Refusal>) -> MavResult {
@@ -131,6 +137,7 @@ impl MavVehicle {
             unix_epoch_at_start_us,
             rotor_speed_max_rad_s: config.vehicle.limits.rotor_speed_max_rad_s,
             last_energy_t: SimTime::ZERO,
+            signing: Signing::disabled(lc.endpoints.len()),
             params,
         }
     }
@@ -151,6 +158,19 @@ impl MavVehicle {
         self.system_id
     }
 
+    /// Replaces the signing state (key and policy, see [`signing`]).
+    pub fn set_signing(&mut self, s: Signing) {
+        self.signing = s;
+    }
+    pub fn signing_enabled(&self) -> bool {
+        self.signing.is_enabled()
+    }
+
+    fn push(&mut self, link: usize, bytes: Vec<u8>) {
+        let bytes = self.signing.sign(link, bytes);
+        self.out.push(Outgoing { link, bytes });
+    }
+
     /// Frames produced since the last call.
     pub fn take_outgoing(&mut self) -> Vec<Outgoing> {
         std::mem::take(&mut self.out)
@@ -166,10 +186,7 @@ impl MavVehicle {
 
     fn send(&mut self, link: usize, msg: &MavMessage) {
         let h = self.next_header(link);
-        self.out.push(Outgoing {
-            link,
-            bytes: codec::encode(&h, msg),
-        });
+        self.push(link, codec::encode(&h, msg));
     }
 
     fn send_all(&mut self, msg: &MavMessage) {
@@ -220,7 +237,23 @@ impl MavVehicle {
 
     /// Handles one datagram that arrived on `link`.
     pub fn receive(&mut self, link: usize, bytes: &[u8], vehicle: &mut SimVehicle) {
-        let d = codec::decode_datagram(bytes);
+        let (signing, bad) = (&self.signing, &mut self.bad);
+        let d = codec::decode_datagram_checked(bytes, |raw| match signing.check(raw) {
+            Ok(()) => true,
+            Err(why) => {
+                tracing::debug!(
+                    link,
+                    msgid = raw.message_id(),
+                    ?why,
+                    "frame refused (signing)"
+                );
+                match why {
+                    signing::Refused::Unsigned => bad.unsigned += 1,
+                    signing::Refused::BadSignature => bad.bad_signature += 1,
+                }
+                false
+            }
+        });
         if d.garbage_bytes > 0 {
             self.bad.malformed += 1;
             tracing::debug!(link, bytes = d.garbage_bytes, "malformed bytes dropped");
@@ -362,11 +395,21 @@ impl MavVehicle {
                 });
                 self.send(link, &reply);
             }
-            MavMessage::SETUP_SIGNING(_) => {
-                tracing::warn!(
-                    "SETUP_SIGNING received: signing is not enforced by this SITL; traffic stays unsigned"
-                );
-                self.text_all(true, "Signing not supported: traffic stays unsigned");
+            MavMessage::SETUP_SIGNING(d) => {
+                if !self.signing.allows_setup() {
+                    tracing::warn!(
+                        "SETUP_SIGNING refused (link.signing.allow_setup_signing = false)"
+                    );
+                    self.text_all(true, "SETUP_SIGNING refused by config");
+                } else if d.secret_key.iter().all(|&b| b == 0) {
+                    self.signing.set_key(None);
+                    tracing::warn!("signing disabled by SETUP_SIGNING");
+                    self.text_all(true, "Signing disabled");
+                } else {
+                    self.signing.set_key(Some(d.secret_key));
+                    tracing::info!("signing key set by SETUP_SIGNING");
+                    self.text_all(false, "Signing enabled");
+                }
             }
             _ => tracing::trace!(id = msg.message_id(), "message ignored"),
         }
@@ -488,10 +531,7 @@ impl MavVehicle {
             target_component: h.component_id,
         };
         let header = self.next_header(link);
-        self.out.push(Outgoing {
-            link,
-            bytes: codec::encode_command_ack(&header, c.command, &ack),
-        });
+        self.push(link, codec::encode_command_ack(&header, c.command, &ack));
         for m in followups {
             self.send(link, &m);
         }
@@ -761,8 +801,9 @@ impl MavVehicle {
         let b = self.bad;
         tracing::warn!(?b, "bad input dropped or refused");
         let text = format!(
-            "Dropped: {} bad frames, {} other sys, {} setp, {} cmd, {} mis",
+            "Dropped: {} bad frames, {} unsigned, {} other sys, {} setp, {} cmd, {} mis",
             b.malformed + b.undecodable,
+            b.unsigned + b.bad_signature,
             b.other_system,
             b.bad_setpoints,
             b.bad_commands,
@@ -928,6 +969,5 @@ mod tests {
         );
         assert!(out.iter().any(|x| matches!(x, MavMessage::HEARTBEAT(h) if h.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED))));
         assert!(v.is_armed());
-        let _ = out.iter().map(|x| x.message_id()).count();
     }
 }

@@ -40,7 +40,7 @@ def lat_lon(north_m, east_m):
 class Sitl:
     """A running `tiltsim run` whose GCS link sends to `gcs_port` and API link to `api_port`."""
 
-    def __init__(self, tmp: Path, speed: float, mission=None):
+    def __init__(self, tmp: Path, speed: float, mission=None, extra_args=()):
         self.gcs_port = free_port()
         self.api_port = free_port()
         cfg = tmp / "ports.toml"
@@ -52,6 +52,7 @@ class Sitl:
         args = [str(BINARY), "--config", str(cfg), "run", "--speed", str(speed), "--out", str(self.out)]
         if mission:
             args += ["--mission", str(mission)]
+        args += list(extra_args)
         self.log = open(tmp / "sitl.log", "w")
         self.proc = subprocess.Popen(args, stdout=self.log, stderr=subprocess.STDOUT, cwd=ROOT)
         self.speed = speed
@@ -70,8 +71,8 @@ class Sitl:
 def sitl_factory(tmp_path):
     started = []
 
-    def start(speed=5.0, mission=None):
-        s = Sitl(tmp_path, speed, mission)
+    def start(speed=5.0, mission=None, extra_args=()):
+        s = Sitl(tmp_path, speed, mission, extra_args)
         started.append(s)
         return s
 

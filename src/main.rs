@@ -49,6 +49,10 @@ struct RunArgs {
     /// link.signing.key_file). Frames out are signed; unsigned commands are refused.
     #[arg(long)]
     signing_key: Option<PathBuf>,
+    /// Inject an actuator fault at a sim time: rotor3@t=20s, tilt2@t=5s (stuck where it is) or
+    /// tilt2=10deg@t=5s; a CRITICAL STATUSTEXT announces it. Repeatable.
+    #[arg(long = "fault")]
+    faults: Vec<ScheduledFault>,
 }
 
 #[derive(Subcommand)]
@@ -241,6 +245,7 @@ fn run_sitl(
         mission: args.mission,
         out_dir: out_dir.clone(),
         duration_s: args.duration,
+        faults: args.faults,
     })?;
     let addrs: Vec<String> = sitl.local_addrs.iter().map(|a| a.to_string()).collect();
     eprintln!(

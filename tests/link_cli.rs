@@ -58,3 +58,69 @@ fn tiltsim_run_starts_the_sitl_and_stops_at_the_duration() {
     assert!(dir.join("run/flight.csv").exists() && dir.join("run/traffic.tlog").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn tiltsim_run_injects_a_fault_and_announces_it_on_the_link() {
+    let gcs = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let api = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let dir = std::env::temp_dir().join(format!("tiltsim-cli-fault-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = dir.join("ports.toml");
+    std::fs::write(
+        &cfg,
+        format!(
+            "[link.gcs]\nlocal_port = 0\nremote = \"{}\"\n[link.api]\nlocal_port = 0\nremote = \"{}\"\n",
+            gcs.local_addr().unwrap(),
+            api.local_addr().unwrap()
+        ),
+    )
+    .unwrap();
+    let bin = env!("CARGO_BIN_EXE_tiltsim");
+    let bad = std::process::Command::new(bin)
+        .args(["--config", cfg.to_str().unwrap(), "run", "--no-log"])
+        .args(["--fault", "rotor9@t=1s", "--duration", "1"])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success(), "rotor 9 does not exist");
+    let child = std::process::Command::new(bin)
+        .args(["--config", cfg.to_str().unwrap(), "run", "--no-log"])
+        .args([
+            "--speed",
+            "10",
+            "--duration",
+            "2",
+            "--fault",
+            "rotor3@t=0.5s",
+        ])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    gcs.set_read_timeout(Some(Duration::from_secs(1))).unwrap();
+    let end = std::time::Instant::now() + Duration::from_secs(5);
+    let mut seen = None;
+    let mut buf = [0u8; 2048];
+    while seen.is_none() && std::time::Instant::now() < end {
+        let Ok((n, _)) = gcs.recv_from(&mut buf) else {
+            continue;
+        };
+        let mut reader = mavlink::MavlinkReader::new(&buf[..n]);
+        while let Ok((_, m)) = reader.read_any_message::<mavlink::dialects::common::MavMessage>() {
+            if let mavlink::dialects::common::MavMessage::STATUSTEXT(t) = m {
+                let text = t.text.to_str().unwrap_or("").to_string();
+                if text.starts_with("Fault") {
+                    seen = Some((t.severity, text));
+                }
+            }
+        }
+    }
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success());
+    assert_eq!(
+        seen,
+        Some((
+            mavlink::dialects::common::MavSeverity::MAV_SEVERITY_CRITICAL,
+            "Fault: rotor 3 failed".to_string()
+        ))
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -71,6 +71,8 @@ pub struct SitlOptions {
     pub out_dir: Option<PathBuf>,
     /// Stop after this much sim time, s.
     pub duration_s: Option<f64>,
+    /// Actuator faults to inject (`--fault rotor3@t=20s`).
+    pub faults: Vec<crate::sim::fault::ScheduledFault>,
 }
 
 /// What a finished run measured.
@@ -150,6 +152,7 @@ impl Sitl {
             );
         }
         mav.set_signing(signing);
+        mav.schedule_faults(&opts.faults);
         if let Some(path) = &opts.mission {
             let items = mission_file::load(path).map_err(SitlError::Mission)?;
             let n = items.len();

@@ -58,16 +58,22 @@ fn name10(s: &str) -> mavlink::types::CharArray<10> {
 }
 
 pub fn statustext(warning: bool, text: &str) -> MavMessage {
+    let severity = if warning {
+        MavSeverity::MAV_SEVERITY_WARNING
+    } else {
+        MavSeverity::MAV_SEVERITY_INFO
+    };
+    statustext_with(severity, text)
+}
+
+/// A STATUSTEXT of any severity (cut to the 50 characters the message holds).
+pub fn statustext_with(severity: MavSeverity, text: &str) -> MavMessage {
     let mut t: String = text.chars().take(50).collect();
     while t.len() > 50 {
         t.pop();
     }
     MavMessage::STATUSTEXT(STATUSTEXT_DATA {
-        severity: if warning {
-            MavSeverity::MAV_SEVERITY_WARNING
-        } else {
-            MavSeverity::MAV_SEVERITY_INFO
-        },
+        severity,
         text: t.as_str().into(),
         id: 0,
         chunk_seq: 0,

@@ -21,6 +21,7 @@ use crate::autopilot::{Autopilot, Event, FlightMode, MissionState, Refusal};
 use crate::config::link::BatteryConfig;
 use crate::config::{Config, ControllerConfig};
 use crate::control::Pose;
+use crate::sim::fault::ScheduledFault;
 use crate::sim::{Phase, SimVehicle};
 use crate::time::SimTime;
 
@@ -78,6 +79,9 @@ pub struct MavVehicle {
     rotor_speed_max_rad_s: f64,
     last_energy_t: SimTime,
     signing: Signing,
+    /// Faults still to strike, latest first.
+    faults: Vec<ScheduledFault>,
+    fault_phase_reported: bool,
 }
 
 fn mav_result(r: &Result<(), Refusal>) -> MavResult {
@@ -138,6 +142,8 @@ impl MavVehicle {
             rotor_speed_max_rad_s: config.vehicle.limits.rotor_speed_max_rad_s,
             last_energy_t: SimTime::ZERO,
             signing: Signing::disabled(lc.endpoints.len()),
+            faults: Vec::new(),
+            fault_phase_reported: false,
             params,
         }
     }
@@ -171,6 +177,12 @@ impl MavVehicle {
         self.out.push(Outgoing { link, bytes });
     }
 
+    /// Actuator faults to inject at their sim times (`tiltsim run --fault rotor3@t=20s`).
+    pub fn schedule_faults(&mut self, faults: &[ScheduledFault]) {
+        self.faults.extend_from_slice(faults);
+        self.faults.sort_by_key(|f| std::cmp::Reverse(f.at));
+    }
+
     /// Frames produced since the last call.
     pub fn take_outgoing(&mut self) -> Vec<Outgoing> {
         std::mem::take(&mut self.out)
@@ -197,6 +209,14 @@ impl MavVehicle {
 
     fn text_all(&mut self, warning: bool, text: &str) {
         self.send_all(&telemetry::statustext(warning, text));
+    }
+
+    fn critical_all(&mut self, text: &str) {
+        tracing::error!(text, "STATUSTEXT critical");
+        self.send_all(&telemetry::statustext_with(
+            MavSeverity::MAV_SEVERITY_CRITICAL,
+            text,
+        ));
     }
 
     fn item_context(&self) -> ItemContext {
@@ -682,6 +702,10 @@ impl MavVehicle {
 
     /// Before `vehicle.step()`: the autopilot sets the reference.
     pub fn before_step(&mut self, vehicle: &mut SimVehicle) {
+        while let Some(f) = self.faults.pop_if(|f| f.at <= vehicle.time()) {
+            vehicle.inject_fault(f.fault);
+            self.critical_all(&format!("Fault: {}", f.fault));
+        }
         self.autopilot.update(vehicle);
     }
 
@@ -707,6 +731,10 @@ impl MavVehicle {
         }
         self.watch_proximity(&tel, vehicle);
         self.report_bad_input(now);
+        if vehicle.phase() == Phase::Fault && !self.fault_phase_reported {
+            self.fault_phase_reported = true;
+            self.critical_all("Numerical fault: rotors stopped");
+        }
 
         let due: Vec<(usize, Vec<Stream>)> = self
             .streams
@@ -879,6 +907,64 @@ mod tests {
     const HANDLED: [u32; 20] = [
         0, 11, 20, 21, 23, 39, 40, 41, 43, 44, 45, 47, 51, 73, 75, 76, 82, 84, 86, 111,
     ];
+
+    /// Steps sim and link until `until_s`; returns the CRITICAL STATUSTEXTs with their times.
+    fn run_collecting_critical(
+        v: &mut SimVehicle,
+        m: &mut MavVehicle,
+        until_s: f64,
+    ) -> Vec<(f64, String)> {
+        let mut texts = Vec::new();
+        while v.time().as_secs_f64() < until_s {
+            m.before_step(v);
+            v.step();
+            m.after_step(v);
+            for o in m.take_outgoing().into_iter().filter(|o| o.link == 0) {
+                if let Ok((_, MavMessage::STATUSTEXT(t))) =
+                    mavlink::MavlinkReader::new(&o.bytes[..]).read_any_message::<MavMessage>()
+                    && t.severity == MavSeverity::MAV_SEVERITY_CRITICAL
+                {
+                    let text = t.text.to_str().unwrap_or("").to_string();
+                    texts.push((v.time().as_secs_f64(), text));
+                }
+            }
+        }
+        texts
+    }
+
+    #[test]
+    fn a_scheduled_rotor_fault_strikes_on_time_with_a_critical_statustext() {
+        let (mut v, mut m) = vehicle();
+        m.schedule_faults(&["rotor3@t=0.2s".parse().unwrap()]);
+        let before = run_collecting_critical(&mut v, &mut m, 0.19);
+        assert!(before.is_empty(), "{before:?}");
+        assert!(!v.plant().health.rotor_failed[2]);
+        let after = run_collecting_critical(&mut v, &mut m, 0.5);
+        assert_eq!(after.len(), 1, "{after:?}");
+        assert_eq!(after[0].1, "Fault: rotor 3 failed");
+        assert!((after[0].0 - 0.2).abs() < 0.01, "{after:?}");
+        assert!(v.plant().health.rotor_failed[2]);
+        assert!(!v.plant().health.rotor_failed[1]);
+    }
+
+    #[test]
+    fn a_numerical_fault_is_announced_once() {
+        let c = default_config().unwrap();
+        let mut s = SimVehicle::on_ground(&c, 0.0, 0.0, 0.0)
+            .unwrap()
+            .plant()
+            .state;
+        s.p_w.z = 10.0;
+        s.landed = false;
+        s.omega_sq = [3270.0; 6];
+        s.omega_b = nalgebra::Vector3::new(1e200, -1e200, 1e200);
+        let mut v = SimVehicle::flying_from(&c, s).unwrap();
+        let mut m = MavVehicle::new(&c, &v, 0);
+        let texts = run_collecting_critical(&mut v, &mut m, 0.5);
+        assert_eq!(v.phase(), Phase::Fault);
+        assert_eq!(texts.len(), 1, "{texts:?}");
+        assert_eq!(texts[0].1, "Numerical fault: rotors stopped");
+    }
 
     fn vehicle() -> (SimVehicle, MavVehicle) {
         let c = default_config().unwrap();

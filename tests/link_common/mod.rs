@@ -54,6 +54,7 @@ impl Gcs {
             mission,
             out_dir: None,
             duration_s: None,
+            faults: Vec::new(),
         })
         .expect("SITL starts");
         let vehicle = sitl.local_addrs[0];

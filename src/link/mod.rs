@@ -11,6 +11,7 @@
 #![allow(deprecated)]
 
 pub mod battery;
+pub mod battery_failsafe;
 pub mod codec;
 pub mod commands;
 pub mod convert;

@@ -6,6 +6,7 @@ use mavlink::MavHeader;
 use mavlink::dialects::common::*;
 
 use super::battery::Battery;
+use super::battery_failsafe::{self, BatteryFailsafe};
 use super::codec::{self, Inbound, RawCommand};
 use super::commands::{self, CommandContext, Request};
 use super::convert::GeoFrame;
@@ -82,6 +83,7 @@ pub struct MavVehicle {
     /// Faults still to strike, latest first.
     faults: Vec<ScheduledFault>,
     fault_phase_reported: bool,
+    battery_failsafe: BatteryFailsafe,
 }
 
 fn mav_result(r: &Result<(), Refusal>) -> MavResult {
@@ -144,6 +146,7 @@ impl MavVehicle {
             signing: Signing::disabled(lc.endpoints.len()),
             faults: Vec::new(),
             fault_phase_reported: false,
+            battery_failsafe: BatteryFailsafe::default(),
             params,
         }
     }
@@ -706,7 +709,43 @@ impl MavVehicle {
             vehicle.inject_fault(f.fault);
             self.critical_all(&format!("Fault: {}", f.fault));
         }
+        self.check_battery(vehicle);
         self.autopilot.update(vehicle);
+    }
+
+    fn check_battery(&mut self, vehicle: &mut SimVehicle) {
+        use battery_failsafe::{Action, Level};
+        let flying = vehicle.is_armed()
+            && !matches!(
+                self.landed_state(vehicle),
+                MavLandedState::MAV_LANDED_STATE_ON_GROUND
+            );
+        let Some(action) = self.battery_failsafe.update(
+            self.battery.remaining(),
+            self.params.get("BAT_LOW_THR"),
+            self.params.get("BAT_CRIT_THR"),
+            self.params.get("COM_LOW_BAT_ACT") != 0.0,
+            flying,
+        ) else {
+            return;
+        };
+        let pct = self.battery.remaining() * 100.0;
+        let (text, r) = match action {
+            Action::Warn(Level::Critical) => (format!("Critical battery {pct:.0}%"), Ok(())),
+            Action::Warn(_) => (format!("Low battery {pct:.0}%"), Ok(())),
+            Action::ReturnToLaunch => (
+                format!("Low battery {pct:.0}%: returning to launch"),
+                self.autopilot.return_to_launch(vehicle),
+            ),
+            Action::Land => (
+                format!("Critical battery {pct:.0}%: landing"),
+                self.autopilot.land(None, None, vehicle),
+            ),
+        };
+        self.critical_all(&text);
+        if let Err(e) = r {
+            tracing::warn!(?e, ?action, "battery failsafe action refused");
+        }
     }
 
     /// After `vehicle.step()`: battery, events, streams and protocol timeouts.

@@ -151,6 +151,20 @@ pub const TABLE: &[ParamSpec] = &[
         "offboard loss timeout before HOLD, s",
     ),
     f(
+        "COM_DL_LOSS_T",
+        10.0,
+        5.0,
+        300.0,
+        "GCS data link loss timeout (no GCS HEARTBEAT), s",
+    ),
+    i(
+        "NAV_DLL_ACT",
+        0.0,
+        0.0,
+        3.0,
+        "GCS link loss action in MISSION/HOLD: 0 off, 1 HOLD, 2 RTL, 3 LAND",
+    ),
+    f(
         "BAT1_CAPACITY",
         5000.0,
         0.001,

@@ -84,6 +84,9 @@ pub struct MavVehicle {
     faults: Vec<ScheduledFault>,
     fault_phase_reported: bool,
     battery_failsafe: BatteryFailsafe,
+    /// Sim time of the last GCS HEARTBEAT (None: none yet), and whether its loss was acted on.
+    gcs_heartbeat_at: Option<SimTime>,
+    gcs_loss_handled: bool,
 }
 
 fn mav_result(r: &Result<(), Refusal>) -> MavResult {
@@ -147,6 +150,8 @@ impl MavVehicle {
             faults: Vec::new(),
             fault_phase_reported: false,
             battery_failsafe: BatteryFailsafe::default(),
+            gcs_heartbeat_at: None,
+            gcs_loss_handled: false,
             params,
         }
     }
@@ -417,6 +422,10 @@ impl MavVehicle {
                     payload,
                 });
                 self.send(link, &reply);
+            }
+            MavMessage::HEARTBEAT(hb) if hb.mavtype == MavType::MAV_TYPE_GCS => {
+                self.gcs_heartbeat_at = Some(now);
+                self.gcs_loss_handled = false;
             }
             MavMessage::SETUP_SIGNING(d) => {
                 if !self.signing.allows_setup() {
@@ -710,7 +719,41 @@ impl MavVehicle {
             self.critical_all(&format!("Fault: {}", f.fault));
         }
         self.check_battery(vehicle);
+        self.check_gcs_link(vehicle);
         self.autopilot.update(vehicle);
+    }
+
+    /// NAV_DLL_ACT: after COM_DL_LOSS_T without a GCS HEARTBEAT (once one was seen), in MISSION
+    /// or HOLD and flying, hold / return / land; once per loss.
+    fn check_gcs_link(&mut self, vehicle: &mut SimVehicle) {
+        let act = self.params.get("NAV_DLL_ACT") as i64;
+        let Some(at) = self.gcs_heartbeat_at else {
+            return;
+        };
+        let lost =
+            vehicle.time().saturating_sub(at).as_secs_f64() > self.params.get("COM_DL_LOSS_T");
+        let flying = vehicle.is_armed()
+            && !matches!(
+                self.landed_state(vehicle),
+                MavLandedState::MAV_LANDED_STATE_ON_GROUND
+            );
+        let in_scope = matches!(
+            self.autopilot.mode(),
+            FlightMode::Mission | FlightMode::Hold
+        );
+        if act == 0 || !lost || self.gcs_loss_handled || !flying || !in_scope {
+            return;
+        }
+        self.gcs_loss_handled = true;
+        let r = match act {
+            1 => self.set_mode(RequestedMode::Mode(FlightMode::Hold), vehicle),
+            2 => self.autopilot.return_to_launch(vehicle),
+            _ => self.autopilot.land(None, None, vehicle),
+        };
+        self.critical_all(&format!("GCS link lost: NAV_DLL_ACT {act}"));
+        if let Err(e) = r {
+            tracing::warn!(?e, "data link loss action refused");
+        }
     }
 
     fn check_battery(&mut self, vehicle: &mut SimVehicle) {

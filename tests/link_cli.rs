@@ -124,3 +124,44 @@ fn tiltsim_run_injects_a_fault_and_announces_it_on_the_link() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn sigterm_leaves_a_complete_flight_log_and_tlog() {
+    let dir = std::env::temp_dir().join(format!("tiltsim-cli-term-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = dir.join("ports.toml");
+    std::fs::write(
+        &cfg,
+        "[link.gcs]\nlocal_port = 0\nremote = \"127.0.0.1:9\"\n[link.api]\nlocal_port = 0\nremote = \"127.0.0.1:9\"\n",
+    )
+    .unwrap();
+    let run = dir.join("run");
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_tiltsim"))
+        .args(["--config", cfg.to_str().unwrap(), "run", "--speed", "20"])
+        .arg("--out")
+        .arg(&run)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    let kill = std::process::Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let out = child.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let csv = std::fs::read(run.join("flight.csv")).unwrap();
+    assert_eq!(csv.last(), Some(&b'\n'), "the last row is complete");
+    let log =
+        tiltsim::log::FlightLog::read(&run.join("flight.csv")).expect("the reader accepts it");
+    // 1.5 s wall at 20x is about 30 s of sim at 100 Hz
+    assert!(log.len() > 1000, "{} rows", log.len());
+    let tlog = std::fs::read(run.join("traffic.tlog")).unwrap();
+    assert!(tlog.len() > 1000, "tlog has {} bytes", tlog.len());
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -165,3 +165,43 @@ fn sigterm_leaves_a_complete_flight_log_and_tlog() {
     assert!(tlog.len() > 1000, "tlog has {} bytes", tlog.len());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn sigkill_leaves_a_flight_log_the_reader_accepts_up_to_the_last_whole_row() {
+    let dir = std::env::temp_dir().join(format!("tiltsim-cli-kill-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = dir.join("ports.toml");
+    std::fs::write(
+        &cfg,
+        "[link.gcs]\nlocal_port = 0\nremote = \"127.0.0.1:9\"\n[link.api]\nlocal_port = 0\nremote = \"127.0.0.1:9\"\n",
+    )
+    .unwrap();
+    let run = dir.join("run");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_tiltsim"))
+        .args(["--config", cfg.to_str().unwrap(), "run", "--speed", "20"])
+        .arg("--out")
+        .arg(&run)
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1000));
+    child.kill().unwrap(); // SIGKILL
+    let _ = child.wait();
+    let path = run.join("flight.csv");
+    let log = tiltsim::log::FlightLog::read(&path).expect("the reader accepts a killed run's log");
+    assert!(log.len() > 100, "{} rows", log.len());
+    // and a log cut mid-row (as SIGKILL can leave it) loses only that row
+    let text = std::fs::read(&path).unwrap();
+    let end = text.len() - 1;
+    let cut_at = (text[..end].iter().rposition(|&b| b == b'\n').unwrap() + 5).min(end);
+    let cut = dir.join("cut.csv");
+    std::fs::write(&cut, &text[..cut_at]).unwrap();
+    let partial = tiltsim::log::FlightLog::read(&cut).expect("partial last row dropped");
+    let whole_rows = if text.last() == Some(&b'\n') {
+        log.len() - 1
+    } else {
+        log.len()
+    };
+    assert_eq!(partial.len(), whole_rows);
+    let _ = std::fs::remove_dir_all(&dir);
+}

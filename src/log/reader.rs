@@ -11,7 +11,6 @@
 //! loads whole or not at all.
 
 use std::collections::HashMap;
-use std::fs::File;
 use std::io::{BufRead, BufReader, Read};
 
 /// Columns that every row must measure.
@@ -171,14 +170,20 @@ fn parse_cell(text: &str) -> Option<f64> {
 }
 
 impl FlightLog {
-    /// Reads and checks the log at `path`.
+    /// Reads and checks the log at `path`. A file that does not end with a newline was cut
+    /// while being written (a killed process): its last, partial row is dropped.
     pub fn read(path: &std::path::Path) -> Result<FlightLog, LogError> {
         let file = path.display().to_string();
-        let f = File::open(path).map_err(|source| LogError::Io {
+        let mut bytes = std::fs::read(path).map_err(|source| LogError::Io {
             file: file.clone(),
             source,
         })?;
-        Self::parse(&file, BufReader::with_capacity(1 << 20, f))
+        if bytes.last().is_some_and(|&b| b != b'\n') {
+            let keep = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+            tracing::warn!(%file, dropped = bytes.len() - keep, "flight log cut mid-row; partial row dropped");
+            bytes.truncate(keep);
+        }
+        Self::parse(&file, bytes.as_slice())
     }
 
     /// Reads and checks a log from any reader; `file` names it in errors.

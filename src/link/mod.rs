@@ -11,6 +11,7 @@
 #![allow(deprecated)]
 
 pub mod battery;
+pub mod battery_failsafe;
 pub mod codec;
 pub mod commands;
 pub mod convert;
@@ -20,6 +21,7 @@ pub mod mission_items;
 pub mod mission_proto;
 pub mod offboard;
 pub mod params;
+pub mod signing;
 pub mod sitl;
 pub mod streams;
 pub mod telemetry;

@@ -6,6 +6,7 @@ use mavlink::MavHeader;
 use mavlink::dialects::common::*;
 
 use super::battery::Battery;
+use super::battery_failsafe::{self, BatteryFailsafe};
 use super::codec::{self, Inbound, RawCommand};
 use super::commands::{self, CommandContext, Request};
 use super::convert::GeoFrame;
@@ -14,12 +15,14 @@ use super::mission_items::{self, ItemContext};
 use super::mission_proto::{MissionOut, MissionProto, Peer};
 use super::offboard;
 use super::params::{self, ParamReply, Params};
+use super::signing::{self, Signing};
 use super::streams::{Stream, StreamTable};
 use super::telemetry::{self, MissionView, View};
 use crate::autopilot::{Autopilot, Event, FlightMode, MissionState, Refusal};
 use crate::config::link::BatteryConfig;
 use crate::config::{Config, ControllerConfig};
 use crate::control::Pose;
+use crate::sim::fault::ScheduledFault;
 use crate::sim::{Phase, SimVehicle};
 use crate::time::SimTime;
 
@@ -45,6 +48,10 @@ pub struct BadInput {
     pub bad_commands: u32,
     /// Mission uploads refused or timed out.
     pub bad_missions: u32,
+    /// Unsigned frames refused while signing is on (not on the allow-unsigned list).
+    pub unsigned: u32,
+    /// Frames with a wrong signature, or a replayed or too old timestamp.
+    pub bad_signature: u32,
 }
 
 /// Enter/leave hysteresis of the proximity STATUSTEXT, on lambda_max.
@@ -72,6 +79,14 @@ pub struct MavVehicle {
     unix_epoch_at_start_us: u64,
     rotor_speed_max_rad_s: f64,
     last_energy_t: SimTime,
+    signing: Signing,
+    /// Faults still to strike, latest first.
+    faults: Vec<ScheduledFault>,
+    fault_phase_reported: bool,
+    battery_failsafe: BatteryFailsafe,
+    /// Sim time of the last GCS HEARTBEAT (None: none yet), and whether its loss was acted on.
+    gcs_heartbeat_at: Option<SimTime>,
+    gcs_loss_handled: bool,
 }
 
 fn mav_result(r: &Result<(), Refusal>) -> MavResult {
@@ -131,6 +146,12 @@ impl MavVehicle {
             unix_epoch_at_start_us,
             rotor_speed_max_rad_s: config.vehicle.limits.rotor_speed_max_rad_s,
             last_energy_t: SimTime::ZERO,
+            signing: Signing::disabled(lc.endpoints.len()),
+            faults: Vec::new(),
+            fault_phase_reported: false,
+            battery_failsafe: BatteryFailsafe::default(),
+            gcs_heartbeat_at: None,
+            gcs_loss_handled: false,
             params,
         }
     }
@@ -151,6 +172,25 @@ impl MavVehicle {
         self.system_id
     }
 
+    /// Replaces the signing state (key and policy, see [`signing`]).
+    pub fn set_signing(&mut self, s: Signing) {
+        self.signing = s;
+    }
+    pub fn signing_enabled(&self) -> bool {
+        self.signing.is_enabled()
+    }
+
+    fn push(&mut self, link: usize, bytes: Vec<u8>) {
+        let bytes = self.signing.sign(link, bytes);
+        self.out.push(Outgoing { link, bytes });
+    }
+
+    /// Actuator faults to inject at their sim times (`tiltsim run --fault rotor3@t=20s`).
+    pub fn schedule_faults(&mut self, faults: &[ScheduledFault]) {
+        self.faults.extend_from_slice(faults);
+        self.faults.sort_by_key(|f| std::cmp::Reverse(f.at));
+    }
+
     /// Frames produced since the last call.
     pub fn take_outgoing(&mut self) -> Vec<Outgoing> {
         std::mem::take(&mut self.out)
@@ -166,10 +206,7 @@ impl MavVehicle {
 
     fn send(&mut self, link: usize, msg: &MavMessage) {
         let h = self.next_header(link);
-        self.out.push(Outgoing {
-            link,
-            bytes: codec::encode(&h, msg),
-        });
+        self.push(link, codec::encode(&h, msg));
     }
 
     fn send_all(&mut self, msg: &MavMessage) {
@@ -180,6 +217,14 @@ impl MavVehicle {
 
     fn text_all(&mut self, warning: bool, text: &str) {
         self.send_all(&telemetry::statustext(warning, text));
+    }
+
+    fn critical_all(&mut self, text: &str) {
+        tracing::error!(text, "STATUSTEXT critical");
+        self.send_all(&telemetry::statustext_with(
+            MavSeverity::MAV_SEVERITY_CRITICAL,
+            text,
+        ));
     }
 
     fn item_context(&self) -> ItemContext {
@@ -220,7 +265,23 @@ impl MavVehicle {
 
     /// Handles one datagram that arrived on `link`.
     pub fn receive(&mut self, link: usize, bytes: &[u8], vehicle: &mut SimVehicle) {
-        let d = codec::decode_datagram(bytes);
+        let (signing, bad) = (&self.signing, &mut self.bad);
+        let d = codec::decode_datagram_checked(bytes, |raw| match signing.check(raw) {
+            Ok(()) => true,
+            Err(why) => {
+                tracing::debug!(
+                    link,
+                    msgid = raw.message_id(),
+                    ?why,
+                    "frame refused (signing)"
+                );
+                match why {
+                    signing::Refused::Unsigned => bad.unsigned += 1,
+                    signing::Refused::BadSignature => bad.bad_signature += 1,
+                }
+                false
+            }
+        });
         if d.garbage_bytes > 0 {
             self.bad.malformed += 1;
             tracing::debug!(link, bytes = d.garbage_bytes, "malformed bytes dropped");
@@ -362,11 +423,25 @@ impl MavVehicle {
                 });
                 self.send(link, &reply);
             }
-            MavMessage::SETUP_SIGNING(_) => {
-                tracing::warn!(
-                    "SETUP_SIGNING received: signing is not enforced by this SITL; traffic stays unsigned"
-                );
-                self.text_all(true, "Signing not supported: traffic stays unsigned");
+            MavMessage::HEARTBEAT(hb) if hb.mavtype == MavType::MAV_TYPE_GCS => {
+                self.gcs_heartbeat_at = Some(now);
+                self.gcs_loss_handled = false;
+            }
+            MavMessage::SETUP_SIGNING(d) => {
+                if !self.signing.allows_setup() {
+                    tracing::warn!(
+                        "SETUP_SIGNING refused (link.signing.allow_setup_signing = false)"
+                    );
+                    self.text_all(true, "SETUP_SIGNING refused by config");
+                } else if d.secret_key.iter().all(|&b| b == 0) {
+                    self.signing.set_key(None);
+                    tracing::warn!("signing disabled by SETUP_SIGNING");
+                    self.text_all(true, "Signing disabled");
+                } else {
+                    self.signing.set_key(Some(d.secret_key));
+                    tracing::info!("signing key set by SETUP_SIGNING");
+                    self.text_all(false, "Signing enabled");
+                }
             }
             _ => tracing::trace!(id = msg.message_id(), "message ignored"),
         }
@@ -488,10 +563,7 @@ impl MavVehicle {
             target_component: h.component_id,
         };
         let header = self.next_header(link);
-        self.out.push(Outgoing {
-            link,
-            bytes: codec::encode_command_ack(&header, c.command, &ack),
-        });
+        self.push(link, codec::encode_command_ack(&header, c.command, &ack));
         for m in followups {
             self.send(link, &m);
         }
@@ -642,7 +714,81 @@ impl MavVehicle {
 
     /// Before `vehicle.step()`: the autopilot sets the reference.
     pub fn before_step(&mut self, vehicle: &mut SimVehicle) {
+        while let Some(f) = self.faults.pop_if(|f| f.at <= vehicle.time()) {
+            vehicle.inject_fault(f.fault);
+            self.critical_all(&format!("Fault: {}", f.fault));
+        }
+        self.check_battery(vehicle);
+        self.check_gcs_link(vehicle);
         self.autopilot.update(vehicle);
+    }
+
+    /// NAV_DLL_ACT: after COM_DL_LOSS_T without a GCS HEARTBEAT (once one was seen), in MISSION
+    /// or HOLD and flying, hold / return / land; once per loss.
+    fn check_gcs_link(&mut self, vehicle: &mut SimVehicle) {
+        let act = self.params.get("NAV_DLL_ACT") as i64;
+        let Some(at) = self.gcs_heartbeat_at else {
+            return;
+        };
+        let lost =
+            vehicle.time().saturating_sub(at).as_secs_f64() > self.params.get("COM_DL_LOSS_T");
+        let flying = vehicle.is_armed()
+            && !matches!(
+                self.landed_state(vehicle),
+                MavLandedState::MAV_LANDED_STATE_ON_GROUND
+            );
+        let in_scope = matches!(
+            self.autopilot.mode(),
+            FlightMode::Mission | FlightMode::Hold
+        );
+        if act == 0 || !lost || self.gcs_loss_handled || !flying || !in_scope {
+            return;
+        }
+        self.gcs_loss_handled = true;
+        let r = match act {
+            1 => self.set_mode(RequestedMode::Mode(FlightMode::Hold), vehicle),
+            2 => self.autopilot.return_to_launch(vehicle),
+            _ => self.autopilot.land(None, None, vehicle),
+        };
+        self.critical_all(&format!("GCS link lost: NAV_DLL_ACT {act}"));
+        if let Err(e) = r {
+            tracing::warn!(?e, "data link loss action refused");
+        }
+    }
+
+    fn check_battery(&mut self, vehicle: &mut SimVehicle) {
+        use battery_failsafe::{Action, Level};
+        let flying = vehicle.is_armed()
+            && !matches!(
+                self.landed_state(vehicle),
+                MavLandedState::MAV_LANDED_STATE_ON_GROUND
+            );
+        let Some(action) = self.battery_failsafe.update(
+            self.battery.remaining(),
+            self.params.get("BAT_LOW_THR"),
+            self.params.get("BAT_CRIT_THR"),
+            self.params.get("COM_LOW_BAT_ACT") != 0.0,
+            flying,
+        ) else {
+            return;
+        };
+        let pct = self.battery.remaining() * 100.0;
+        let (text, r) = match action {
+            Action::Warn(Level::Critical) => (format!("Critical battery {pct:.0}%"), Ok(())),
+            Action::Warn(_) => (format!("Low battery {pct:.0}%"), Ok(())),
+            Action::ReturnToLaunch => (
+                format!("Low battery {pct:.0}%: returning to launch"),
+                self.autopilot.return_to_launch(vehicle),
+            ),
+            Action::Land => (
+                format!("Critical battery {pct:.0}%: landing"),
+                self.autopilot.land(None, None, vehicle),
+            ),
+        };
+        self.critical_all(&text);
+        if let Err(e) = r {
+            tracing::warn!(?e, ?action, "battery failsafe action refused");
+        }
     }
 
     /// After `vehicle.step()`: battery, events, streams and protocol timeouts.
@@ -667,6 +813,10 @@ impl MavVehicle {
         }
         self.watch_proximity(&tel, vehicle);
         self.report_bad_input(now);
+        if vehicle.phase() == Phase::Fault && !self.fault_phase_reported {
+            self.fault_phase_reported = true;
+            self.critical_all("Numerical fault: rotors stopped");
+        }
 
         let due: Vec<(usize, Vec<Stream>)> = self
             .streams
@@ -761,8 +911,9 @@ impl MavVehicle {
         let b = self.bad;
         tracing::warn!(?b, "bad input dropped or refused");
         let text = format!(
-            "Dropped: {} bad frames, {} other sys, {} setp, {} cmd, {} mis",
+            "Dropped: {} bad frames, {} unsigned, {} other sys, {} setp, {} cmd, {} mis",
             b.malformed + b.undecodable,
+            b.unsigned + b.bad_signature,
             b.other_system,
             b.bad_setpoints,
             b.bad_commands,
@@ -838,6 +989,64 @@ mod tests {
     const HANDLED: [u32; 20] = [
         0, 11, 20, 21, 23, 39, 40, 41, 43, 44, 45, 47, 51, 73, 75, 76, 82, 84, 86, 111,
     ];
+
+    /// Steps sim and link until `until_s`; returns the CRITICAL STATUSTEXTs with their times.
+    fn run_collecting_critical(
+        v: &mut SimVehicle,
+        m: &mut MavVehicle,
+        until_s: f64,
+    ) -> Vec<(f64, String)> {
+        let mut texts = Vec::new();
+        while v.time().as_secs_f64() < until_s {
+            m.before_step(v);
+            v.step();
+            m.after_step(v);
+            for o in m.take_outgoing().into_iter().filter(|o| o.link == 0) {
+                if let Ok((_, MavMessage::STATUSTEXT(t))) =
+                    mavlink::MavlinkReader::new(&o.bytes[..]).read_any_message::<MavMessage>()
+                    && t.severity == MavSeverity::MAV_SEVERITY_CRITICAL
+                {
+                    let text = t.text.to_str().unwrap_or("").to_string();
+                    texts.push((v.time().as_secs_f64(), text));
+                }
+            }
+        }
+        texts
+    }
+
+    #[test]
+    fn a_scheduled_rotor_fault_strikes_on_time_with_a_critical_statustext() {
+        let (mut v, mut m) = vehicle();
+        m.schedule_faults(&["rotor3@t=0.2s".parse().unwrap()]);
+        let before = run_collecting_critical(&mut v, &mut m, 0.19);
+        assert!(before.is_empty(), "{before:?}");
+        assert!(!v.plant().health.rotor_failed[2]);
+        let after = run_collecting_critical(&mut v, &mut m, 0.5);
+        assert_eq!(after.len(), 1, "{after:?}");
+        assert_eq!(after[0].1, "Fault: rotor 3 failed");
+        assert!((after[0].0 - 0.2).abs() < 0.01, "{after:?}");
+        assert!(v.plant().health.rotor_failed[2]);
+        assert!(!v.plant().health.rotor_failed[1]);
+    }
+
+    #[test]
+    fn a_numerical_fault_is_announced_once() {
+        let c = default_config().unwrap();
+        let mut s = SimVehicle::on_ground(&c, 0.0, 0.0, 0.0)
+            .unwrap()
+            .plant()
+            .state;
+        s.p_w.z = 10.0;
+        s.landed = false;
+        s.omega_sq = [3270.0; 6];
+        s.omega_b = nalgebra::Vector3::new(1e200, -1e200, 1e200);
+        let mut v = SimVehicle::flying_from(&c, s).unwrap();
+        let mut m = MavVehicle::new(&c, &v, 0);
+        let texts = run_collecting_critical(&mut v, &mut m, 0.5);
+        assert_eq!(v.phase(), Phase::Fault);
+        assert_eq!(texts.len(), 1, "{texts:?}");
+        assert_eq!(texts[0].1, "Numerical fault: rotors stopped");
+    }
 
     fn vehicle() -> (SimVehicle, MavVehicle) {
         let c = default_config().unwrap();

@@ -45,6 +45,14 @@ struct RunArgs {
     /// Directory for this run's flight.csv and traffic.tlog (default: <link.out_dir>/<timestamp>-<instance>).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// MAVLink 2 signing key: 32 raw bytes, or a passphrase hashed with SHA-256 (overrides
+    /// link.signing.key_file). Frames out are signed; unsigned commands are refused.
+    #[arg(long)]
+    signing_key: Option<PathBuf>,
+    /// Inject an actuator fault at a sim time: rotor3@t=20s, tilt2@t=5s (stuck where it is) or
+    /// tilt2=10deg@t=5s; a CRITICAL STATUSTEXT announces it. Repeatable.
+    #[arg(long = "fault")]
+    faults: Vec<ScheduledFault>,
 }
 
 #[derive(Subcommand)]
@@ -220,6 +228,9 @@ fn run_sitl(
     args: RunArgs,
 ) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
     config.link = config.link.for_instance(args.instance);
+    if let Some(key) = &args.signing_key {
+        config.link.signing.key_file = key.display().to_string();
+    }
     let out_dir = (!args.no_log).then(|| {
         args.out.clone().unwrap_or_else(|| {
             let stamp = std::time::SystemTime::now()
@@ -234,6 +245,7 @@ fn run_sitl(
         mission: args.mission,
         out_dir: out_dir.clone(),
         duration_s: args.duration,
+        faults: args.faults,
     })?;
     let addrs: Vec<String> = sitl.local_addrs.iter().map(|a| a.to_string()).collect();
     eprintln!(

@@ -3,22 +3,28 @@
 use std::net::UdpSocket;
 use std::time::Duration;
 
-#[test]
-fn tiltsim_run_starts_the_sitl_and_stops_at_the_duration() {
-    let gcs = UdpSocket::bind("127.0.0.1:0").unwrap();
-    let api = UdpSocket::bind("127.0.0.1:0").unwrap();
-    let dir = std::env::temp_dir().join(format!("tiltsim-cli-{}", std::process::id()));
+/// A fresh temp dir with a config that binds free local ports and sends to `gcs` and `api`.
+fn ports_config(name: &str, gcs: &str, api: &str) -> (std::path::PathBuf, std::path::PathBuf) {
+    let dir = std::env::temp_dir().join(format!("tiltsim-cli-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let cfg = dir.join("ports.toml");
     std::fs::write(
         &cfg,
-        format!(
-            "[link.gcs]\nlocal_port = 0\nremote = \"{}\"\n[link.api]\nlocal_port = 0\nremote = \"{}\"\n",
-            gcs.local_addr().unwrap(),
-            api.local_addr().unwrap()
-        ),
+        format!("[link.gcs]\nlocal_port = 0\nremote = \"{gcs}\"\n[link.api]\nlocal_port = 0\nremote = \"{api}\"\n"),
     )
     .unwrap();
+    (dir, cfg)
+}
+
+#[test]
+fn tiltsim_run_starts_the_sitl_and_stops_at_the_duration() {
+    let gcs = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let api = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let (dir, cfg) = ports_config(
+        "run",
+        &gcs.local_addr().unwrap().to_string(),
+        &api.local_addr().unwrap().to_string(),
+    );
     let child = std::process::Command::new(env!("CARGO_BIN_EXE_tiltsim"))
         .args([
             "--config",
@@ -63,18 +69,11 @@ fn tiltsim_run_starts_the_sitl_and_stops_at_the_duration() {
 fn tiltsim_run_injects_a_fault_and_announces_it_on_the_link() {
     let gcs = UdpSocket::bind("127.0.0.1:0").unwrap();
     let api = UdpSocket::bind("127.0.0.1:0").unwrap();
-    let dir = std::env::temp_dir().join(format!("tiltsim-cli-fault-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let cfg = dir.join("ports.toml");
-    std::fs::write(
-        &cfg,
-        format!(
-            "[link.gcs]\nlocal_port = 0\nremote = \"{}\"\n[link.api]\nlocal_port = 0\nremote = \"{}\"\n",
-            gcs.local_addr().unwrap(),
-            api.local_addr().unwrap()
-        ),
-    )
-    .unwrap();
+    let (dir, cfg) = ports_config(
+        "fault",
+        &gcs.local_addr().unwrap().to_string(),
+        &api.local_addr().unwrap().to_string(),
+    );
     let bin = env!("CARGO_BIN_EXE_tiltsim");
     let bad = std::process::Command::new(bin)
         .args(["--config", cfg.to_str().unwrap(), "run", "--no-log"])
@@ -127,14 +126,7 @@ fn tiltsim_run_injects_a_fault_and_announces_it_on_the_link() {
 
 #[test]
 fn sigterm_leaves_a_complete_flight_log_and_tlog() {
-    let dir = std::env::temp_dir().join(format!("tiltsim-cli-term-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let cfg = dir.join("ports.toml");
-    std::fs::write(
-        &cfg,
-        "[link.gcs]\nlocal_port = 0\nremote = \"127.0.0.1:9\"\n[link.api]\nlocal_port = 0\nremote = \"127.0.0.1:9\"\n",
-    )
-    .unwrap();
+    let (dir, cfg) = ports_config("term", "127.0.0.1:9", "127.0.0.1:9");
     let run = dir.join("run");
     let child = std::process::Command::new(env!("CARGO_BIN_EXE_tiltsim"))
         .args(["--config", cfg.to_str().unwrap(), "run", "--speed", "20"])
@@ -168,14 +160,7 @@ fn sigterm_leaves_a_complete_flight_log_and_tlog() {
 
 #[test]
 fn sigkill_leaves_a_flight_log_the_reader_accepts_up_to_the_last_whole_row() {
-    let dir = std::env::temp_dir().join(format!("tiltsim-cli-kill-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let cfg = dir.join("ports.toml");
-    std::fs::write(
-        &cfg,
-        "[link.gcs]\nlocal_port = 0\nremote = \"127.0.0.1:9\"\n[link.api]\nlocal_port = 0\nremote = \"127.0.0.1:9\"\n",
-    )
-    .unwrap();
+    let (dir, cfg) = ports_config("kill", "127.0.0.1:9", "127.0.0.1:9");
     let run = dir.join("run");
     let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_tiltsim"))
         .args(["--config", cfg.to_str().unwrap(), "run", "--speed", "20"])

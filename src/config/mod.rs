@@ -310,15 +310,15 @@ pub fn load(files: &[&Path]) -> Result<Config, ConfigError> {
 
 /// Reads `files` into (file name, text) pairs for [`from_sources`].
 pub fn read_sources(files: &[&Path]) -> Result<Vec<(String, String)>, ConfigError> {
-    files
-        .iter()
-        .map(|f| {
-            let name = f.display().to_string();
-            std::fs::read_to_string(f)
-                .map(|text| (name.clone(), text))
-                .map_err(|source| ConfigError::Io { file: name, source })
-        })
-        .collect()
+    files.iter().map(|f| read_source(f)).collect()
+}
+
+/// Reads one file as (file name as shown in errors, text).
+pub fn read_source(path: &Path) -> Result<(String, String), ConfigError> {
+    let name = path.display().to_string();
+    std::fs::read_to_string(path)
+        .map(|text| (name.clone(), text))
+        .map_err(|source| ConfigError::Io { file: name, source })
 }
 
 /// Borrows owned (name, text) pairs in the form [`from_sources`] takes.

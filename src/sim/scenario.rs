@@ -118,11 +118,7 @@ impl Mission {
     }
 
     pub fn load(path: &Path) -> Result<Mission, ConfigError> {
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
-            file: file.clone(),
-            source,
-        })?;
+        let (file, text) = crate::config::read_source(path)?;
         Mission::parse(&file, &text)
     }
 

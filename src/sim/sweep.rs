@@ -161,11 +161,7 @@ impl Sweep {
     }
 
     pub fn load(path: &Path) -> Result<Sweep, ConfigError> {
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
-            file: file.clone(),
-            source,
-        })?;
+        let (file, text) = crate::config::read_source(path)?;
         Sweep::parse(&file, &text)
     }
 

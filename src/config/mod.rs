@@ -334,17 +334,21 @@ pub fn default_config() -> Result<Config, ConfigError> {
     from_sources(&[])
 }
 
+/// Parses TOML text; a syntax error names `file`.
+pub fn parse_toml(file: &str, text: &str) -> Result<Table, ConfigError> {
+    text.parse()
+        .map_err(|e: toml::de::Error| ConfigError::Syntax {
+            file: file.to_string(),
+            message: e.to_string(),
+        })
+}
+
 /// Parses `(file name, text)` pairs overlaid on the embedded defaults.
 pub fn from_sources(sources: &[(&str, &str)]) -> Result<Config, ConfigError> {
     let mut doc = Table::new();
     let mut origins = Origins::new("config (embedded defaults)");
     for (name, text) in DEFAULT_FILES.iter().chain(sources.iter()) {
-        let table: Table = text
-            .parse()
-            .map_err(|e: toml::de::Error| ConfigError::Syntax {
-                file: name.to_string(),
-                message: e.to_string(),
-            })?;
+        let table: Table = parse_toml(name, text)?;
         overlay(&mut doc, table, name, "", &mut origins);
     }
     read_document(&doc, &origins)

@@ -50,24 +50,14 @@ pub fn apply_model_file(config: &mut Config, path: &Path) -> Result<(), ConfigEr
 
 /// [`apply_model_file`] on text already read.
 pub fn apply_model_source(config: &mut Config, file: &str, text: &str) -> Result<(), ConfigError> {
-    let table: Table = text
-        .parse()
-        .map_err(|e: toml::de::Error| ConfigError::Syntax {
-            file: file.to_string(),
-            message: e.to_string(),
-        })?;
+    let table: Table = super::parse_toml(file, text)?;
     let mut doc = Table::new();
     let mut origins = Origins::new("config (embedded defaults)");
     doc.insert(
         "vehicle".into(),
         toml::Value::Table(super::vehicle_to_toml(&config.vehicle)),
     );
-    let defaults: Table = super::MODEL_DEFAULTS
-        .parse()
-        .map_err(|e: toml::de::Error| ConfigError::Syntax {
-            file: "config/model.toml".into(),
-            message: e.to_string(),
-        })?;
+    let defaults: Table = super::parse_toml("config/model.toml", super::MODEL_DEFAULTS)?;
     overlay(&mut doc, defaults, "config/model.toml", "", &mut origins);
     let mut issues = Vec::new();
     for key in table.keys() {

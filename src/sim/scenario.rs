@@ -60,12 +60,7 @@ impl Mission {
 
     /// Parses a mission file; all problems are reported at once, naming `file`.
     pub fn parse(file: &str, text: &str) -> Result<Mission, ConfigError> {
-        let doc: Table = text
-            .parse()
-            .map_err(|e: toml::de::Error| ConfigError::Syntax {
-                file: file.to_string(),
-                message: e.to_string(),
-            })?;
+        let doc: Table = crate::config::parse_toml(file, text)?;
         let origins = Origins::new(file);
         let mut issues = Vec::new();
         let world = doc

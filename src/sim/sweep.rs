@@ -91,12 +91,7 @@ impl fmt::Display for Shard {
 impl Sweep {
     /// Parses a sweep file, reporting every problem at once.
     pub fn parse(file: &str, text: &str) -> Result<Sweep, ConfigError> {
-        let doc: Table = text
-            .parse()
-            .map_err(|e: toml::de::Error| ConfigError::Syntax {
-                file: file.to_string(),
-                message: e.to_string(),
-            })?;
+        let doc: Table = crate::config::parse_toml(file, text)?;
         let origins = Origins::new(file);
         let mut issues = Vec::new();
         let mut s = Section::root(&doc, "sweep", &origins, &mut issues);

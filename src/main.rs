@@ -60,6 +60,16 @@ enum Command {
     /// Run the MAVLink SITL vehicle in real time (default): QGroundControl/MAVProxy on UDP 14550,
     /// MAVSDK on UDP 14540 (see docs/mavlink.md).
     Run(RunArgs),
+    /// Run COUNT vehicles as PX4 multi-vehicle SITL instances 0..COUNT-1 in one process: system
+    /// id 1+i, GCS port 18570+i -> 14550, API port 14580+i -> 14540+i, standing 2 m apart.
+    /// Every option of `run` applies to each vehicle.
+    Swarm {
+        /// Number of vehicles (1..=254; with the default ports at most 40, see docs/mavlink.md).
+        #[arg(long)]
+        count: usize,
+        #[command(flatten)]
+        run: RunArgs,
+    },
     /// Fly the thesis flights of section 5.2 in the three control setups of chapter 5.
     Scenario {
         /// flight1, flight2, flight3, all, or a path to a mission file.
@@ -123,6 +133,11 @@ enum Command {
         /// Number of vehicles in the fleet run.
         #[arg(long, default_value_t = 100)]
         fleet: usize,
+        /// Instead: run MAVLink swarms of these sizes (e.g. 25,50,100) in real time for
+        /// --seconds each, with every telemetry stream received by a listener, and report
+        /// whether each stays real time with full telemetry.
+        #[arg(long, value_delimiter = ',')]
+        swarm: Vec<usize>,
     },
 }
 
@@ -223,9 +238,12 @@ fn identify(
     Ok(())
 }
 
+/// `run` (count = 1) and `swarm`: starts the vehicles, waits for Ctrl-C, SIGTERM or the
+/// duration, and prints what the run measured.
 fn run_sitl(
     mut config: Config,
     args: RunArgs,
+    count: usize,
 ) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
     config.link = config.link.for_instance(args.instance);
     if let Some(key) = &args.signing_key {
@@ -236,38 +254,132 @@ fn run_sitl(
             let stamp = std::time::SystemTime::now()
                 .duration_since(std::time::UNIX_EPOCH)
                 .map_or(0, |d| d.as_secs());
-            PathBuf::from(&config.link.out_dir).join(format!("{stamp}-{}", args.instance))
+            let run = if count > 1 { "swarm" } else { "" };
+            PathBuf::from(&config.link.out_dir).join(format!("{stamp}-{run}{}", args.instance))
         })
     });
-    let sitl = tiltsim::link::Sitl::start(tiltsim::link::SitlOptions {
-        config,
-        speed: args.speed,
-        mission: args.mission,
-        out_dir: out_dir.clone(),
-        duration_s: args.duration,
-        faults: args.faults,
-    })?;
-    let addrs: Vec<String> = sitl.local_addrs.iter().map(|a| a.to_string()).collect();
-    eprintln!(
-        "tiltsim SITL running at {}x real time; links bound on {}; Ctrl-C to stop",
-        args.speed,
-        addrs.join(", ")
-    );
+    let sitl = tiltsim::link::Sitl::start_swarm(
+        tiltsim::link::SitlOptions {
+            config,
+            speed: args.speed,
+            mission: args.mission,
+            out_dir: out_dir.clone(),
+            duration_s: args.duration,
+            faults: args.faults,
+        },
+        count,
+    )?;
+    let addrs = |v: &[std::net::SocketAddr]| {
+        v.iter()
+            .map(|a| a.to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    if let [only] = sitl.local_addrs.as_slice() {
+        eprintln!(
+            "tiltsim SITL running at {}x real time; links bound on {}; Ctrl-C to stop",
+            args.speed,
+            addrs(only)
+        );
+    } else if let (Some(first), Some(last)) = (sitl.local_addrs.first(), sitl.local_addrs.last()) {
+        eprintln!(
+            "tiltsim swarm of {count} vehicles at {}x real time; vehicle 0 on {} ... vehicle {} on {}; Ctrl-C to stop",
+            args.speed,
+            addrs(first),
+            count - 1,
+            addrs(last)
+        );
+    }
     wait_for_stop(&sitl)?;
-    if let Some(stats) = sitl.stop() {
+    let stats = sitl.stop();
+    if let [s] = stats.as_slice() {
         eprintln!(
             "sim {:.1} s in {:.1} s wall: {:.2}x real time, headroom {:.0}x; {} datagrams in, {} out; bad input {:?}",
-            stats.sim_time_s,
-            stats.wall_time_s,
-            stats.speed(),
-            stats.headroom(),
-            stats.datagrams_in,
-            stats.datagrams_out,
-            stats.bad_input
+            s.sim_time_s,
+            s.wall_time_s,
+            s.speed(),
+            s.headroom(),
+            s.datagrams_in,
+            s.datagrams_out,
+            s.bad_input
+        );
+    } else if !stats.is_empty() {
+        let min_speed = stats
+            .iter()
+            .map(|s| s.speed())
+            .fold(f64::INFINITY, f64::min);
+        let max_lag = stats.iter().map(|s| s.max_lag_s).fold(0.0, f64::max);
+        let out_rate: f64 = stats
+            .iter()
+            .map(|s| s.datagrams_out as f64 / s.wall_time_s.max(1e-9))
+            .sum::<f64>()
+            / stats.len() as f64;
+        let dropped: u64 = stats.iter().map(|s| s.dropped_in + s.dropped_out).sum();
+        eprintln!(
+            "{} vehicles, {:.1} s wall: slowest {:.3}x real time, max lag {:.1} ms; {:.0} frames/s out per vehicle; {dropped} datagrams dropped",
+            stats.len(),
+            stats[0].wall_time_s,
+            min_speed,
+            max_lag * 1e3,
+            out_rate
         );
     }
     if let Some(dir) = out_dir {
-        eprintln!("flight log and tlog in {}", dir.display());
+        eprintln!("flight logs and tlogs in {}", dir.display());
+    }
+    Ok(())
+}
+
+/// `tiltsim bench --swarm`: one line per swarm size, then the largest that passed.
+fn swarm_bench(
+    config: &Config,
+    sizes: &[usize],
+    seconds: f64,
+    json: bool,
+) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+    use tiltsim::bench::swarm::{MAX_LAG_S, MIN_SPEED, RATE_TOLERANCE, run_swarm_bench};
+    let mut results = Vec::new();
+    for &n in sizes {
+        eprintln!("swarm of {n}: {seconds} s in real time ...");
+        let r = run_swarm_bench(config, n, seconds)?;
+        if !json {
+            println!(
+                "{:>4} vehicles: slowest {:.3}x real time, max lag {:>5.1} ms, sim threads busy {:>4.1} %, process CPU {} cores, \
+                 {:>6.0} frames/s received, rates {:.3}..{:.3} of configured (worst: {}), {} dropped -> {}",
+                r.vehicles,
+                r.slowest_speed,
+                r.max_lag_ms,
+                r.sim_busy_fraction * 100.0,
+                r.process_cpu_cores
+                    .map_or("?".to_string(), |c| format!("{c:.2}")),
+                r.frames_per_s_received,
+                r.min_rate_ratio,
+                r.max_rate_ratio,
+                r.worst_stream,
+                r.frames_dropped,
+                if r.real_time && r.full_telemetry {
+                    "real time, full telemetry"
+                } else {
+                    "NOT real time with full telemetry"
+                }
+            );
+        }
+        results.push(r);
+    }
+    if json {
+        println!("{}", serde_json::to_string(&results)?);
+    } else {
+        let best = results
+            .iter()
+            .filter(|r| r.real_time && r.full_telemetry)
+            .map(|r| r.vehicles)
+            .max();
+        println!(
+            "largest swarm real time (speed >= {MIN_SPEED}, lag <= {} ms) with every stream within {:.0} %: {}",
+            MAX_LAG_S * 1e3,
+            RATE_TOLERANCE * 100.0,
+            best.map_or("none of the sizes tried".to_string(), |n| n.to_string())
+        );
     }
     Ok(())
 }
@@ -298,7 +410,8 @@ fn run(mut cli: Cli) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
         speed: 1.0,
         ..Default::default()
     })) {
-        Command::Run(args) => run_sitl(config, args)?,
+        Command::Run(args) => run_sitl(config, args, 1)?,
+        Command::Swarm { count, run } => run_sitl(config, run, count)?,
         Command::Scenario {
             sweep: Some(sweep),
             shard,
@@ -362,7 +475,14 @@ fn run(mut cli: Cli) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
         Command::Bench {
             json,
             seconds,
+            swarm,
+            ..
+        } if !swarm.is_empty() => swarm_bench(&config, &swarm, seconds, json)?,
+        Command::Bench {
+            json,
+            seconds,
             fleet,
+            ..
         } => {
             let r = tiltsim::bench::run_bench(&config, seconds, fleet)?;
             if json {

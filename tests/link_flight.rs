@@ -382,7 +382,7 @@ fn a_run_writes_the_flight_log_and_a_tlog_of_all_traffic() {
     while !sitl.is_finished() && std::time::Instant::now() < end {
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
-    let stats = sitl.stop().unwrap();
+    let stats = sitl.stop().into_iter().next().unwrap();
     assert!((stats.sim_time_s - 3.0).abs() < 0.05, "{stats:?}");
     let csv = std::fs::read_to_string(dir.join("flight.csv")).unwrap();
     let header = csv.lines().find(|l| !l.starts_with('#')).unwrap();

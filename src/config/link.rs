@@ -89,7 +89,8 @@ impl LinkConfig {
     /// port (14540 + i; the GCS stays on 14550, where QGC sees every vehicle).
     pub fn for_instance(&self, instance: u16) -> LinkConfig {
         let mut c = self.clone();
-        c.system_id = self.system_id.saturating_add(instance.min(200) as u8);
+        // 255 is the GCS's system id by convention; instances beyond 254 share 254.
+        c.system_id = (self.system_id as u16 + instance).min(254) as u8;
         for e in &mut c.endpoints {
             if e.local_port != 0 {
                 e.local_port = e.local_port.saturating_add(instance);

@@ -1,17 +1,18 @@
-//! The SITL run: one vehicle, its MAVLink links, real-time pacing (`speed` x real time; the sim
-//! is the time master), flight log and tlog.
+//! The SITL run: one vehicle or a swarm, each with its own MAVLink links, real-time pacing
+//! (`speed` x real time; the sim is the time master), flight log and tlog.
 //!
-//! Two threads. The sim thread owns [`SimVehicle`] and [`MavVehicle`]; each physics tick it drains
-//! the datagrams that arrived, runs the autopilot, steps the physics and queues the frames due.
-//! The transport thread ([`super::transport`]) moves bytes. Neither waits for the other.
+//! Sim threads (one per core at most) each own some vehicles ([`SimVehicle`] + [`MavVehicle`]);
+//! each physics tick a vehicle drains the datagrams that arrived for it, runs the autopilot,
+//! steps the physics and queues the frames due. One transport thread ([`super::transport`])
+//! moves the bytes of every link. No thread waits for another.
 
 use std::fs::File;
 use std::io::BufWriter;
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, sync_channel};
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -20,7 +21,7 @@ use tokio::sync::mpsc;
 use super::mission_file;
 use super::signing::{self, Signing};
 use super::tlog::{TlogWriter, unix_now_us};
-use super::transport::{self, Datagram, TransportStats};
+use super::transport::{self, Datagram, LinkIo, TransportStats};
 use super::vehicle::{BadInput, MavVehicle};
 use crate::config::Config;
 use crate::log::FlightLogWriter;
@@ -32,6 +33,13 @@ const INBOUND_QUEUE: usize = 4096;
 const OUTBOUND_QUEUE: usize = 8192;
 /// The sim catches up at most this much sim time between two looks at the clock.
 const MAX_BATCH_NS: u64 = 20_000_000;
+
+/// At most this many vehicles in one run: system ids 1..=254 (255 is the GCS's).
+pub const MAX_VEHICLES: usize = 254;
+/// Swarm vehicles stand this far apart on a grid, m.
+pub const SWARM_SPACING_M: f64 = 2.0;
+/// Lag is not measured in the first wall seconds (threads and sockets starting).
+const LAG_WARMUP_S: f64 = 0.5;
 
 #[derive(Debug, thiserror::Error)]
 pub enum SitlError {
@@ -56,18 +64,24 @@ pub enum SitlError {
     Signing(String),
     #[error("--speed must be > 0, got {0}")]
     Speed(f64),
+    #[error("--count must be 1..={MAX_VEHICLES}, got {0}")]
+    Count(usize),
+    #[error("swarm: {0}")]
+    Swarm(String),
 }
 
 /// How to run.
 #[derive(Clone, Debug)]
 pub struct SitlOptions {
-    /// Configuration, with `link` already adjusted for the instance.
+    /// Configuration, with `link` already adjusted for the instance (a swarm adds vehicle i's
+    /// instance offset on top, see [`Sitl::start_swarm`]).
     pub config: Config,
     /// Times real time (1 = real time).
     pub speed: f64,
     /// A mission file (.plan or QGC WPL 110) to load at start.
     pub mission: Option<PathBuf>,
-    /// Where this run writes flight.csv and traffic.tlog (`None`: no logs).
+    /// Where this run writes flight.csv and traffic.tlog (`None`: no logs); a swarm writes
+    /// vehicle-<i>/ below it.
     pub out_dir: Option<PathBuf>,
     /// Stop after this much sim time, s.
     pub duration_s: Option<f64>,
@@ -75,13 +89,18 @@ pub struct SitlOptions {
     pub faults: Vec<crate::sim::fault::ScheduledFault>,
 }
 
-/// What a finished run measured.
+/// What a finished run measured, per vehicle.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunStats {
     pub sim_time_s: f64,
     pub wall_time_s: f64,
-    /// Fraction of wall time the sim thread spent computing (the rest it slept for pacing).
+    /// Fraction of wall time this vehicle's sim thread spent computing (the rest it slept for
+    /// pacing); shared by the vehicles of one thread.
     pub busy_fraction: f64,
+    /// Largest lag of the sim behind `speed` x wall time seen by this vehicle's sim thread after
+    /// the first 0.5 s, s of sim time (pacing sleeps make ~0.5-1 ms normal; real time is lost
+    /// when it grows).
+    pub max_lag_s: f64,
     pub bad_input: BadInput,
     pub datagrams_in: u64,
     pub datagrams_out: u64,
@@ -100,124 +119,116 @@ impl RunStats {
     }
 }
 
-/// A running SITL.
+/// A running SITL: one vehicle ([`Sitl::start`]) or several ([`Sitl::start_swarm`]).
 pub struct Sitl {
-    /// The local address of each link (the ports a client sends to), in config order.
-    pub local_addrs: Vec<SocketAddr>,
+    /// Per vehicle, the local address of each link (the ports a client sends to), in config order.
+    pub local_addrs: Vec<Vec<SocketAddr>>,
     stop: Arc<AtomicBool>,
-    sim: Option<JoinHandle<RunStats>>,
+    sims: Vec<JoinHandle<Vec<(usize, RunStats)>>>,
     io: Option<JoinHandle<()>>,
 }
 
 impl Sitl {
-    /// Binds the links and starts both threads.
+    /// One vehicle: binds its links and starts a sim thread and the transport thread.
     pub fn start(opts: SitlOptions) -> Result<Sitl, SitlError> {
+        Self::start_swarm(opts, 1)
+    }
+
+    /// `count` vehicles. Vehicle i is PX4 SITL instance i on top of `opts.config`
+    /// ([`crate::config::link::LinkConfig::for_instance`]: system id, local ports and API port
+    /// + i), standing on a grid [`SWARM_SPACING_M`] apart from `link.start_xy_m`. They share one
+    /// transport thread and at most one sim thread per core.
+    pub fn start_swarm(opts: SitlOptions, count: usize) -> Result<Sitl, SitlError> {
         if !(opts.speed.is_finite() && opts.speed > 0.0) {
             return Err(SitlError::Speed(opts.speed));
         }
-        let lc = &opts.config.link;
-        let key = match lc.signing.key_file.as_str() {
-            "" => None,
-            f => Some(signing::key_from_file(Path::new(f)).map_err(SitlError::Signing)?),
-        };
-        let signing =
-            Signing::new(&lc.signing, key, lc.endpoints.len()).map_err(SitlError::Signing)?;
+        if !(1..=MAX_VEHICLES).contains(&count) {
+            return Err(SitlError::Count(count));
+        }
+        let configs: Vec<Config> = (0..count)
+            .map(|i| swarm_member(&opts.config, i, count))
+            .collect();
+        check_ports(&configs)?;
+        let stats: Vec<Arc<TransportStats>> = (0..count).map(|_| Arc::default()).collect();
         let mut links = Vec::new();
         let mut local_addrs = Vec::new();
-        for e in &lc.endpoints {
-            let b = transport::bind(e.local_port, e.remote).map_err(|source| SitlError::Bind {
-                link: e.name.clone(),
-                port: e.local_port,
-                source,
-            })?;
-            let addr = b.socket.local_addr().map_err(|source| SitlError::Bind {
-                link: e.name.clone(),
-                port: e.local_port,
-                source,
-            })?;
-            tracing::info!(link = e.name, local = %addr, remote = %e.remote, "MAVLink link up");
-            local_addrs.push(addr);
-            links.push(b);
-        }
-        let (flight_log, tlog) = open_logs(&opts)?;
-
-        let (x, y) = (lc.start_xy_m[0], lc.start_xy_m[1]);
-        let mut vehicle = SimVehicle::on_ground(&opts.config, x, y, lc.start_yaw_deg.to_radians())?;
-        let epoch = unix_now_us();
-        let mut mav = MavVehicle::new(&opts.config, &vehicle, epoch);
-        if signing.is_enabled() {
-            tracing::info!(
-                "MAVLink 2 signing on: unsigned frames refused except {:?}",
-                lc.signing.allow_unsigned
-            );
-        }
-        mav.set_signing(signing);
-        mav.schedule_faults(&opts.faults);
-        if let Some(path) = &opts.mission {
-            let items = mission_file::load(path).map_err(SitlError::Mission)?;
-            let n = items.len();
-            mav.load_mission(items, &mut vehicle)
-                .map_err(|e| SitlError::Mission(format!("{}: {e}", path.display())))?;
-            tracing::info!(items = n, file = %path.display(), "mission loaded");
+        let mut loops = Vec::new();
+        for (i, config) in configs.iter().enumerate() {
+            let out_dir = match &opts.out_dir {
+                Some(d) if count > 1 => Some(d.join(format!("vehicle-{i}"))),
+                d => d.clone(),
+            };
+            let (lp, io, addrs) = start_vehicle(&opts, config, out_dir.as_deref(), &stats[i])?;
+            loops.push((i, lp));
+            links.extend(io);
+            local_addrs.push(addrs);
         }
 
-        let (to_sim, inbound) = sync_channel::<Datagram>(INBOUND_QUEUE);
-        let (senders, receivers): (Vec<_>, Vec<_>) = (0..links.len())
-            .map(|_| mpsc::channel::<Vec<u8>>(OUTBOUND_QUEUE))
-            .unzip();
-        let stats = Arc::new(TransportStats::default());
-        let io_stats = stats.clone();
         let io = std::thread::Builder::new()
             .name("tiltsim-link".into())
             .spawn(move || {
-                if let Err(e) = transport::run(links, to_sim, receivers, tlog, io_stats) {
+                if let Err(e) = transport::run(links) {
                     tracing::error!(error = %e, "transport stopped");
                 }
             })
             .map_err(SitlError::Thread)?;
 
         let stop = Arc::new(AtomicBool::new(false));
-        let sim_stop = stop.clone();
-        let sim = std::thread::Builder::new()
-            .name("tiltsim-sim".into())
-            .spawn(move || {
-                let mut loop_ = SimLoop {
-                    vehicle,
-                    mav,
-                    inbound,
-                    senders,
-                    flight_log,
-                    dropped_out: 0,
-                    log_every: 0,
-                };
-                let mut run = loop_.run(opts.speed, opts.duration_s, &sim_stop);
-                run.datagrams_in = stats.datagrams_in.load(Ordering::Relaxed);
-                run.datagrams_out = stats.datagrams_out.load(Ordering::Relaxed);
-                run.dropped_in = stats.dropped_in.load(Ordering::Relaxed);
-                run
-            })
-            .map_err(SitlError::Thread)?;
+        let threads = std::thread::available_parallelism()
+            .map_or(1, |n| n.get())
+            .min(count);
+        let mut groups: Vec<Vec<(usize, VehicleLoop)>> = (0..threads).map(|_| Vec::new()).collect();
+        for (k, l) in loops.into_iter().enumerate() {
+            groups[k % threads].push(l);
+        }
+        let end = opts.duration_s.map(SimTime::from_secs_f64);
+        let mut sims = Vec::new();
+        for (k, group) in groups.into_iter().enumerate() {
+            let (stop, stats, speed) = (stop.clone(), stats.clone(), opts.speed);
+            let h = std::thread::Builder::new()
+                .name(format!("tiltsim-sim-{k}"))
+                .spawn(move || {
+                    let mut out = run_sim_thread(group, speed, end, &stop);
+                    for (i, run) in &mut out {
+                        let s = &stats[*i];
+                        run.datagrams_in = s.datagrams_in.load(Ordering::Relaxed);
+                        run.datagrams_out = s.datagrams_out.load(Ordering::Relaxed);
+                        run.dropped_in = s.dropped_in.load(Ordering::Relaxed);
+                    }
+                    out
+                })
+                .map_err(SitlError::Thread)?;
+            sims.push(h);
+        }
         Ok(Sitl {
             local_addrs,
             stop,
-            sim: Some(sim),
+            sims,
             io: Some(io),
         })
     }
 
-    /// True once the sim thread ended (duration reached).
+    /// True once every sim thread ended (duration reached).
     pub fn is_finished(&self) -> bool {
-        self.sim.as_ref().is_none_or(|h| h.is_finished())
+        self.sims.iter().all(|h| h.is_finished())
     }
 
-    /// Stops both threads, flushes the logs and returns what the run measured.
-    pub fn stop(mut self) -> Option<RunStats> {
+    /// Stops all threads, flushes the logs and returns what the run measured, per vehicle in
+    /// instance order (empty if a sim thread died).
+    pub fn stop(mut self) -> Vec<RunStats> {
         self.stop.store(true, Ordering::Relaxed);
-        let stats = self.sim.take().and_then(|h| h.join().ok());
+        let mut all = Vec::new();
+        for h in self.sims.drain(..) {
+            match h.join() {
+                Ok(v) => all.extend(v),
+                Err(_) => tracing::error!("a sim thread panicked"),
+            }
+        }
         if let Some(io) = self.io.take() {
             let _ = io.join();
         }
-        stats
+        all.sort_by_key(|(i, _)| *i);
+        all.into_iter().map(|(_, s)| s).collect()
     }
 }
 
@@ -227,11 +238,150 @@ impl Drop for Sitl {
     }
 }
 
+/// Vehicle i of `count`: instance i's identity and ports, its place on the grid.
+fn swarm_member(base: &Config, i: usize, count: usize) -> Config {
+    let mut c = base.clone();
+    if count == 1 {
+        return c;
+    }
+    c.link = base.link.for_instance(i as u16);
+    let columns = (count as f64).sqrt().ceil() as usize;
+    c.link.start_xy_m[0] += (i % columns) as f64 * SWARM_SPACING_M;
+    c.link.start_xy_m[1] += (i / columns) as f64 * SWARM_SPACING_M;
+    c
+}
+
+/// Every vehicle needs its own system id, and a vehicle whose link sends to another vehicle's
+/// socket would take that vehicle's traffic (PX4's API ports 14540 + i reach the local ports
+/// 14580 + j from instance 40 on).
+fn check_ports(configs: &[Config]) -> Result<(), SitlError> {
+    let local: Vec<(usize, &str, u16)> = configs
+        .iter()
+        .enumerate()
+        .flat_map(|(i, c)| {
+            c.link
+                .endpoints
+                .iter()
+                .map(move |e| (i, e.name.as_str(), e.local_port))
+        })
+        .filter(|(_, _, p)| *p != 0)
+        .collect();
+    for (i, c) in configs.iter().enumerate() {
+        if let Some(j) = configs[..i]
+            .iter()
+            .position(|o| o.link.system_id == c.link.system_id)
+        {
+            return Err(SitlError::Swarm(format!(
+                "vehicle {i} would have system id {} like vehicle {j}; with system_id = {} \
+                 at most {} vehicles fit in 1..=254",
+                c.link.system_id,
+                configs[0].link.system_id,
+                255 - configs[0].link.system_id as usize
+            )));
+        }
+        for e in &c.link.endpoints {
+            if !e.remote.ip().is_loopback() {
+                continue;
+            }
+            if let Some((j, name, _)) = local.iter().find(|(_, _, p)| *p == e.remote.port()) {
+                return Err(SitlError::Swarm(format!(
+                    "vehicle {i}'s {} link would send to {}, the {name} port of vehicle {j}; \
+                     use fewer vehicles or move the port bases in [link.*] (local_port = 0 picks free ports)",
+                    e.name, e.remote
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
+type Wiring = (VehicleLoop, Vec<LinkIo>, Vec<SocketAddr>);
+
+/// Binds one vehicle's links, opens its logs and builds its sim and MAVLink side.
+fn start_vehicle(
+    opts: &SitlOptions,
+    config: &Config,
+    out_dir: Option<&Path>,
+    stats: &Arc<TransportStats>,
+) -> Result<Wiring, SitlError> {
+    let lc = &config.link;
+    let key = match lc.signing.key_file.as_str() {
+        "" => None,
+        f => Some(signing::key_from_file(Path::new(f)).map_err(SitlError::Signing)?),
+    };
+    let signing = Signing::new(&lc.signing, key, lc.endpoints.len()).map_err(SitlError::Signing)?;
+    let mut bound = Vec::new();
+    let mut local_addrs = Vec::new();
+    for e in &lc.endpoints {
+        let bind_error = |source| SitlError::Bind {
+            link: e.name.clone(),
+            port: e.local_port,
+            source,
+        };
+        let b = transport::bind(e.local_port, e.remote).map_err(bind_error)?;
+        let addr = b.socket.local_addr().map_err(bind_error)?;
+        tracing::debug!(system_id = lc.system_id, link = e.name, local = %addr, remote = %e.remote, "MAVLink link up");
+        local_addrs.push(addr);
+        bound.push(b);
+    }
+    let (flight_log, tlog) = open_logs(config, out_dir)?;
+
+    let (x, y) = (lc.start_xy_m[0], lc.start_xy_m[1]);
+    let mut vehicle = SimVehicle::on_ground(config, x, y, lc.start_yaw_deg.to_radians())?;
+    let mut mav = MavVehicle::new(config, &vehicle, unix_now_us());
+    if signing.is_enabled() {
+        tracing::info!(
+            "MAVLink 2 signing on: unsigned frames refused except {:?}",
+            lc.signing.allow_unsigned
+        );
+    }
+    mav.set_signing(signing);
+    mav.schedule_faults(&opts.faults);
+    if let Some(path) = &opts.mission {
+        let items = mission_file::load(path).map_err(SitlError::Mission)?;
+        let n = items.len();
+        mav.load_mission(items, &mut vehicle)
+            .map_err(|e| SitlError::Mission(format!("{}: {e}", path.display())))?;
+        tracing::info!(items = n, file = %path.display(), "mission loaded");
+    }
+
+    let (to_sim, inbound) = sync_channel::<Datagram>(INBOUND_QUEUE);
+    let tlog = tlog.map(|t| Arc::new(Mutex::new(t)));
+    let mut senders = Vec::new();
+    let mut io = Vec::new();
+    for (link, b) in bound.into_iter().enumerate() {
+        let (tx, rx) = mpsc::channel::<Vec<u8>>(OUTBOUND_QUEUE);
+        senders.push(tx);
+        io.push(LinkIo {
+            bound: b,
+            link,
+            to_sim: to_sim.clone(),
+            from_sim: rx,
+            tlog: tlog.clone(),
+            stats: stats.clone(),
+        });
+    }
+    let log_every = 1_000_000_000 / config.sim.log_rate_hz.max(1);
+    let lp = VehicleLoop {
+        vehicle,
+        mav,
+        inbound,
+        senders,
+        flight_log,
+        dropped_out: 0,
+        log_every,
+    };
+    Ok((lp, io, local_addrs))
+}
+
 type FlightLog = FlightLogWriter<BufWriter<File>>;
 type Tlog = TlogWriter<BufWriter<File>>;
 
-fn open_logs(opts: &SitlOptions) -> Result<(Option<FlightLog>, Option<Tlog>), SitlError> {
-    let Some(dir) = &opts.out_dir else {
+fn open_logs(
+    config: &Config,
+    dir: Option<&Path>,
+) -> Result<(Option<FlightLog>, Option<Tlog>), SitlError> {
+    let Some(dir) = dir else {
         return Ok((None, None));
     };
     let create = |name: &str| {
@@ -243,7 +393,7 @@ fn open_logs(opts: &SitlOptions) -> Result<(Option<FlightLog>, Option<Tlog>), Si
                 source,
             })
     };
-    let lc = &opts.config.link;
+    let lc = &config.link;
     let flight = if lc.flight_log {
         let meta = [
             (
@@ -254,7 +404,7 @@ fn open_logs(opts: &SitlOptions) -> Result<(Option<FlightLog>, Option<Tlog>), Si
                 "vehicle",
                 "config/vehicle.toml (embedded defaults + overlays)".to_string(),
             ),
-            ("setup", opts.config.controller.setup.to_string()),
+            ("setup", config.controller.setup.to_string()),
         ];
         let w = create("flight.csv")?;
         Some(
@@ -274,17 +424,19 @@ fn open_logs(opts: &SitlOptions) -> Result<(Option<FlightLog>, Option<Tlog>), Si
     Ok((flight, tlog))
 }
 
-struct SimLoop {
+/// One vehicle in a sim thread: its sim, its MAVLink side, its queues and its flight log.
+struct VehicleLoop {
     vehicle: SimVehicle,
     mav: MavVehicle,
     inbound: Receiver<Datagram>,
     senders: Vec<mpsc::Sender<Vec<u8>>>,
     flight_log: Option<FlightLog>,
     dropped_out: u64,
+    /// Flight log row interval, ns of sim time.
     log_every: u64,
 }
 
-impl SimLoop {
+impl VehicleLoop {
     fn tick(&mut self) {
         while let Ok((link, bytes)) = self.inbound.try_recv() {
             self.mav.receive(link, &bytes, &mut self.vehicle);
@@ -307,7 +459,7 @@ impl SimLoop {
             return;
         };
         let ns = self.vehicle.time().0;
-        if self.log_every == 0 || !ns.is_multiple_of(self.log_every) {
+        if !ns.is_multiple_of(self.log_every) {
             return;
         }
         let (omega_cmd, alpha_cmd) = self.vehicle.commanded_actuators();
@@ -319,50 +471,88 @@ impl SimLoop {
         }
     }
 
-    fn run(&mut self, speed: f64, duration_s: Option<f64>, stop: &AtomicBool) -> RunStats {
-        let rate = self.vehicle.config().sim.log_rate_hz.max(1);
-        self.log_every = 1_000_000_000 / rate;
-        let end = duration_s.map(SimTime::from_secs_f64);
-        let start = Instant::now();
-        let mut busy = Duration::ZERO;
-        while !stop.load(Ordering::Relaxed) {
-            let work = Instant::now();
-            let target = SimTime::from_secs_f64(start.elapsed().as_secs_f64() * speed);
-            let batch_end = SimTime(self.vehicle.time().0 + MAX_BATCH_NS);
-            while self.vehicle.time() < target.min(batch_end) {
-                self.tick();
-            }
-            busy += work.elapsed();
-            if end.is_some_and(|e| self.vehicle.time() >= e) {
-                break;
-            }
-            if self.vehicle.time() >= target {
-                std::thread::sleep(Duration::from_micros(500));
-            }
+    /// Steps until sim time reaches `until`.
+    fn advance(&mut self, until: SimTime) {
+        while self.vehicle.time() < until {
+            self.tick();
         }
+    }
+
+    /// Flushes the log, closes the links (which ends their transport tasks) and reports.
+    fn finish(&mut self, wall_s: f64, busy_fraction: f64, max_lag_s: f64) -> RunStats {
         if let Some(log) = &mut self.flight_log {
             let _ = log.flush();
         }
-        let wall = start.elapsed().as_secs_f64();
-        let stats = RunStats {
+        self.senders.clear();
+        RunStats {
             sim_time_s: self.vehicle.time().as_secs_f64(),
-            wall_time_s: wall,
-            busy_fraction: busy.as_secs_f64() / wall.max(1e-9),
+            wall_time_s: wall_s,
+            busy_fraction,
+            max_lag_s,
             bad_input: self.mav.bad_input(),
             datagrams_in: 0,
             datagrams_out: 0,
             dropped_in: 0,
             dropped_out: self.dropped_out,
-        };
-        tracing::info!(
-            sim_s = stats.sim_time_s,
-            wall_s = stats.wall_time_s,
-            speed = stats.speed(),
-            headroom = stats.headroom(),
-            "sim stopped"
-        );
-        // Closing the senders ends the transport thread.
-        self.senders.clear();
-        stats
+        }
     }
+}
+
+/// One sim thread: keeps its vehicles at `speed` x wall time, each at most [`MAX_BATCH_NS`]
+/// per pass so that none starves the others, until `stop` or `end`.
+fn run_sim_thread(
+    mut group: Vec<(usize, VehicleLoop)>,
+    speed: f64,
+    end: Option<SimTime>,
+    stop: &AtomicBool,
+) -> Vec<(usize, RunStats)> {
+    let start = Instant::now();
+    let mut busy = Duration::ZERO;
+    let mut max_lag = SimTime::ZERO;
+    while !stop.load(Ordering::Relaxed) {
+        let work = Instant::now();
+        let wall = start.elapsed().as_secs_f64();
+        let mut target = SimTime::from_secs_f64(wall * speed);
+        if let Some(e) = end {
+            target = target.min(e);
+        }
+        let behind = group
+            .iter()
+            .map(|(_, l)| l.vehicle.time())
+            .min()
+            .unwrap_or(target);
+        if wall > LAG_WARMUP_S && target > behind {
+            max_lag = max_lag.max(SimTime(target.0 - behind.0));
+        }
+        for (_, l) in &mut group {
+            let batch_end = SimTime(l.vehicle.time().0 + MAX_BATCH_NS);
+            l.advance(target.min(batch_end));
+        }
+        busy += work.elapsed();
+        let behind = group.iter().map(|(_, l)| l.vehicle.time()).min();
+        if end.is_some_and(|e| behind.is_none_or(|b| b >= e)) {
+            break;
+        }
+        if behind.is_none_or(|b| b >= target) {
+            std::thread::sleep(Duration::from_micros(500));
+        }
+    }
+    let wall = start.elapsed().as_secs_f64();
+    let busy_fraction = busy.as_secs_f64() / wall.max(1e-9);
+    let out: Vec<(usize, RunStats)> = group
+        .iter_mut()
+        .map(|(i, l)| (*i, l.finish(wall, busy_fraction, max_lag.as_secs_f64())))
+        .collect();
+    if let Some((_, s)) = out.first() {
+        tracing::info!(
+            vehicles = out.len(),
+            sim_s = s.sim_time_s,
+            wall_s = s.wall_time_s,
+            speed = s.speed(),
+            headroom = s.headroom(),
+            max_lag_ms = s.max_lag_s * 1e3,
+            "sim thread stopped"
+        );
+    }
+    out
 }

@@ -22,6 +22,19 @@ const PREARM_CHECK: u32 = 0x1000_0000;
 /// DISTANCE_SENSOR range, cm.
 const RANGE_MIN_CM: u16 = 1;
 const RANGE_MAX_CM: u16 = 1000;
+/// The NAMED_VALUE_FLOAT names of [`Stream::NamedValues`], one frame each.
+const NAMED_VALUES: [&str; 3] = ["energy_j", "power_w", "lambda_max"];
+/// ESC_STATUS carries four rotors per frame.
+const ESC_FRAMES: usize = N.div_ceil(4);
+
+/// How many frames one period of `stream` sends (what a receiver should count per period).
+pub fn frames_per_period(stream: Stream) -> usize {
+    match stream {
+        Stream::NamedValues => NAMED_VALUES.len(),
+        Stream::EscStatus => ESC_FRAMES,
+        _ => 1,
+    }
+}
 
 /// Where a mission stands, for MISSION_CURRENT.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -349,7 +362,7 @@ pub fn messages(stream: Stream, v: &View) -> Vec<MavMessage> {
             })
         }
         Stream::EscStatus => {
-            return (0..N.div_ceil(4))
+            return (0..ESC_FRAMES)
                 .map(|block| {
                     let mut rpm = [0i32; 4];
                     for (k, r) in rpm.iter_mut().enumerate() {
@@ -369,20 +382,17 @@ pub fn messages(stream: Stream, v: &View) -> Vec<MavMessage> {
         }
         Stream::NamedValues => {
             let lambda_max = t.lambda.iter().copied().fold(1.0, f64::max);
-            return [
-                ("energy_j", t.energy_j),
-                ("power_w", t.power_w),
-                ("lambda_max", lambda_max),
-            ]
-            .into_iter()
-            .map(|(name, value)| {
-                MavMessage::NAMED_VALUE_FLOAT(NAMED_VALUE_FLOAT_DATA {
-                    time_boot_ms: ms(now),
-                    value: value as f32,
-                    name: name10(name),
+            return NAMED_VALUES
+                .into_iter()
+                .zip([t.energy_j, t.power_w, lambda_max])
+                .map(|(name, value)| {
+                    MavMessage::NAMED_VALUE_FLOAT(NAMED_VALUE_FLOAT_DATA {
+                        time_boot_ms: ms(now),
+                        value: value as f32,
+                        name: name10(name),
+                    })
                 })
-            })
-            .collect();
+                .collect();
         }
         Stream::Proximity => {
             let mut data = [0.0f32; 58];

@@ -4,10 +4,12 @@
 //! datagrams go to the sim through a bounded channel, frames come back through another; when one
 //! is full, data is dropped and counted instead of blocking.
 
+use std::fs::File;
+use std::io::BufWriter;
 use std::net::{SocketAddr, UdpSocket as StdUdpSocket};
-use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{SyncSender, TrySendError};
+use std::sync::{Arc, Mutex};
 
 use tokio::net::UdpSocket;
 use tokio::sync::mpsc;
@@ -39,9 +41,21 @@ pub fn bind(port: u16, remote: SocketAddr) -> std::io::Result<BoundLink> {
     Ok(BoundLink { socket, remote })
 }
 
-type Tlog = Arc<std::sync::Mutex<TlogWriter<std::io::BufWriter<std::fs::File>>>>;
+/// A tlog shared by the links of one vehicle.
+pub type SharedTlog = Arc<Mutex<TlogWriter<BufWriter<File>>>>;
 
-fn record(tlog: &Option<Tlog>, frame: &[u8]) {
+/// One link of one vehicle, wired to its sim thread.
+pub struct LinkIo {
+    pub bound: BoundLink,
+    /// Which link of its vehicle this is (the index the sim sees in a [`Datagram`]).
+    pub link: usize,
+    pub to_sim: SyncSender<Datagram>,
+    pub from_sim: mpsc::Receiver<Vec<u8>>,
+    pub tlog: Option<SharedTlog>,
+    pub stats: Arc<TransportStats>,
+}
+
+fn record(tlog: &Option<SharedTlog>, frame: &[u8]) {
     if let Some(t) = tlog
         && let Ok(mut w) = t.lock()
         && let Err(e) = w.record(unix_now_us(), frame)
@@ -50,14 +64,15 @@ fn record(tlog: &Option<Tlog>, frame: &[u8]) {
     }
 }
 
-async fn serve_link(
-    link: usize,
-    bound: BoundLink,
-    to_sim: SyncSender<Datagram>,
-    mut from_sim: mpsc::Receiver<Vec<u8>>,
-    tlog: Option<Tlog>,
-    stats: Arc<TransportStats>,
-) {
+async fn serve_link(io: LinkIo) {
+    let LinkIo {
+        bound,
+        link,
+        to_sim,
+        mut from_sim,
+        tlog,
+        stats,
+    } = io;
     let socket = match UdpSocket::from_std(bound.socket) {
         Ok(s) => s,
         Err(e) => {
@@ -101,39 +116,31 @@ async fn serve_link(
     }
 }
 
-/// Serves every link until all outgoing channels close (the sim stopped).
-pub fn run(
-    links: Vec<BoundLink>,
-    to_sim: SyncSender<Datagram>,
-    from_sim: Vec<mpsc::Receiver<Vec<u8>>>,
-    tlog: Option<TlogWriter<std::io::BufWriter<std::fs::File>>>,
-    stats: Arc<TransportStats>,
-) -> std::io::Result<()> {
+/// Serves every link (of every vehicle) until all outgoing channels close (the sims stopped),
+/// then flushes the tlogs.
+pub fn run(links: Vec<LinkIo>) -> std::io::Result<()> {
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()?;
-    let tlog: Option<Tlog> = tlog.map(|t| Arc::new(std::sync::Mutex::new(t)));
-    rt.block_on(async {
-        let mut tasks = Vec::new();
-        for (i, (bound, rx)) in links.into_iter().zip(from_sim).enumerate() {
-            tasks.push(tokio::spawn(serve_link(
-                i,
-                bound,
-                to_sim.clone(),
-                rx,
-                tlog.clone(),
-                stats.clone(),
-            )));
+    let mut tlogs: Vec<SharedTlog> = Vec::new();
+    for t in links.iter().filter_map(|l| l.tlog.as_ref()) {
+        if !tlogs.iter().any(|u| Arc::ptr_eq(u, t)) {
+            tlogs.push(t.clone());
         }
-        drop(to_sim);
+    }
+    rt.block_on(async {
+        let tasks: Vec<_> = links
+            .into_iter()
+            .map(|l| tokio::spawn(serve_link(l)))
+            .collect();
         for t in tasks {
             let _ = t.await;
         }
     });
-    if let Some(t) = tlog
-        && let Ok(mut w) = t.lock()
-    {
-        w.flush()?;
+    for t in tlogs {
+        if let Ok(mut w) = t.lock() {
+            w.flush()?;
+        }
     }
     Ok(())
 }

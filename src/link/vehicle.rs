@@ -1055,6 +1055,38 @@ mod tests {
         (v, m)
     }
 
+    /// Every stream of every link arrives at its configured rate, with the frame count per
+    /// period the swarm bench expects ([`telemetry::frames_per_period`]).
+    #[test]
+    fn every_stream_is_sent_at_its_configured_rate() {
+        let c = default_config().unwrap();
+        let (mut v, mut m) = vehicle();
+        let seconds = 4.0;
+        let mut counts = std::collections::HashMap::<(usize, u32), f64>::new();
+        while v.time().as_secs_f64() < seconds {
+            m.before_step(&mut v);
+            v.step();
+            m.after_step(&v);
+            for o in m.take_outgoing() {
+                let id = u32::from_le_bytes([o.bytes[7], o.bytes[8], o.bytes[9], 0]);
+                *counts.entry((o.link, id)).or_default() += 1.0;
+            }
+        }
+        for (link, e) in c.link.endpoints.iter().enumerate() {
+            for (k, s) in crate::link::streams::Stream::ALL.into_iter().enumerate() {
+                let per_period = telemetry::frames_per_period(s) as f64;
+                let expected = e.rates_hz[k] * seconds * per_period;
+                let got = counts.get(&(link, s.message_id())).copied().unwrap_or(0.0);
+                assert!(
+                    (got - expected).abs() <= per_period,
+                    "link {} {}: {got} frames in {seconds} s, expected {expected}",
+                    e.name,
+                    s.key()
+                );
+            }
+        }
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(300))]
 

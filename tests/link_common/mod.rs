@@ -57,7 +57,7 @@ impl Gcs {
             faults: Vec::new(),
         })
         .expect("SITL starts");
-        let vehicle = sitl.local_addrs[0];
+        let vehicle = sitl.local_addrs[0][0];
         sock.set_read_timeout(Some(Duration::from_millis(50)))
             .unwrap();
         Gcs {
@@ -223,7 +223,7 @@ impl Gcs {
     }
 
     pub fn stop(&mut self) -> Option<tiltsim::link::RunStats> {
-        self.sitl.take().and_then(|s| s.stop())
+        self.sitl.take().and_then(|s| s.stop().into_iter().next())
     }
 }
 

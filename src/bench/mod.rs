@@ -1,5 +1,8 @@
 //! The speed benchmark behind `tiltsim bench`: cost of one physics + control step and real-time
-//! factors for one and for many vehicles, with a flight log written at 100 Hz to memory.
+//! factors for one and for many vehicles, with a flight log written at 100 Hz to memory; and
+//! ([`swarm`]) whether a swarm of SITL vehicles with full telemetry stays real time.
+
+pub mod swarm;
 
 use std::time::Instant;
 

@@ -21,6 +21,7 @@ pub mod mission_items;
 pub mod mission_proto;
 pub mod offboard;
 pub mod params;
+pub mod peers;
 pub mod signing;
 pub mod sitl;
 pub mod streams;

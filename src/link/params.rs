@@ -478,6 +478,9 @@ pub fn id_str(id: &mavlink::types::CharArray<16>) -> String {
 pub enum ParamReply {
     /// To the asking link.
     ToSender(Vec<MavMessage>),
+    /// The whole list to the asking link, paced by the vehicle (a flood of requests must not
+    /// turn into a flood of PARAM_VALUE).
+    List,
     /// To every link (the echo of a set), plus an optional warning text.
     ToAll(MavMessage, Option<String>),
     None,
@@ -486,11 +489,7 @@ pub enum ParamReply {
 /// Handles PARAM_REQUEST_LIST / _READ / PARAM_SET. `changed` is set when a value changed.
 pub fn handle(params: &mut Params, msg: &MavMessage, changed: &mut bool) -> ParamReply {
     match msg {
-        MavMessage::PARAM_REQUEST_LIST(_) => ParamReply::ToSender(
-            (0..params.count())
-                .filter_map(|i| params.value_message(i))
-                .collect(),
-        ),
+        MavMessage::PARAM_REQUEST_LIST(_) => ParamReply::List,
         MavMessage::PARAM_REQUEST_READ(r) => {
             let index = if r.param_index >= 0 {
                 Some(r.param_index as usize)
@@ -565,13 +564,11 @@ mod tests {
     #[test]
     fn list_sends_every_index_with_a_constant_count() {
         let mut p = params();
-        let ParamReply::ToSender(all) = handle(
-            &mut p,
-            &MavMessage::PARAM_REQUEST_LIST(Default::default()),
-            &mut false,
-        ) else {
-            panic!()
-        };
+        let list = MavMessage::PARAM_REQUEST_LIST(Default::default());
+        assert_eq!(handle(&mut p, &list, &mut false), ParamReply::List);
+        let all: Vec<MavMessage> = (0..p.count() + 1)
+            .filter_map(|i| p.value_message(i))
+            .collect();
         assert_eq!(all.len(), TABLE.len());
         for (i, m) in all.iter().enumerate() {
             let MavMessage::PARAM_VALUE(v) = m else {

@@ -28,8 +28,12 @@ use crate::log::FlightLogWriter;
 use crate::sim::SimVehicle;
 use crate::time::SimTime;
 
-/// Queue lengths between the threads; beyond them data is dropped, never waited for.
-const INBOUND_QUEUE: usize = 4096;
+/// Queue lengths between the threads; beyond them data is dropped, never waited for. With
+/// [`transport::MAX_DATAGRAM_BYTES`] the inbound queue holds at most 16 MiB.
+const INBOUND_QUEUE: usize = 1024;
+/// Datagrams a vehicle handles per physics tick (64 000/s at 1 kHz); the rest wait, so a flood
+/// cannot stall the physics.
+const DATAGRAMS_PER_TICK: usize = 64;
 const OUTBOUND_QUEUE: usize = 8192;
 /// The sim catches up at most this much sim time between two looks at the clock.
 const MAX_BATCH_NS: u64 = 20_000_000;
@@ -104,7 +108,10 @@ pub struct RunStats {
     pub bad_input: BadInput,
     pub datagrams_in: u64,
     pub datagrams_out: u64,
+    /// Datagrams the sim had no room for.
     pub dropped_in: u64,
+    /// Datagrams refused by the transport: over their sender's budget or oversized.
+    pub rate_limited: u64,
     pub dropped_out: u64,
 }
 
@@ -135,9 +142,9 @@ impl Sitl {
     }
 
     /// `count` vehicles. Vehicle i is PX4 SITL instance i on top of `opts.config`
-    /// ([`crate::config::link::LinkConfig::for_instance`]: system id, local ports and API port
-    /// + i), standing on a grid [`SWARM_SPACING_M`] apart from `link.start_xy_m`. They share one
-    /// transport thread and at most one sim thread per core.
+    /// ([`crate::config::link::LinkConfig::for_instance`]: i is added to the system id, the
+    /// local ports and the API port), standing on a grid [`SWARM_SPACING_M`] apart from
+    /// `link.start_xy_m`. They share one transport thread and at most one sim thread per core.
     pub fn start_swarm(opts: SitlOptions, count: usize) -> Result<Sitl, SitlError> {
         if !(opts.speed.is_finite() && opts.speed > 0.0) {
             return Err(SitlError::Speed(opts.speed));
@@ -194,6 +201,7 @@ impl Sitl {
                         run.datagrams_in = s.datagrams_in.load(Ordering::Relaxed);
                         run.datagrams_out = s.datagrams_out.load(Ordering::Relaxed);
                         run.dropped_in = s.dropped_in.load(Ordering::Relaxed);
+                        run.rate_limited = s.rate_limited.load(Ordering::Relaxed);
                     }
                     out
                 })
@@ -438,7 +446,10 @@ struct VehicleLoop {
 
 impl VehicleLoop {
     fn tick(&mut self) {
-        while let Ok((link, bytes)) = self.inbound.try_recv() {
+        for _ in 0..DATAGRAMS_PER_TICK {
+            let Ok((link, bytes)) = self.inbound.try_recv() else {
+                break;
+            };
             self.mav.receive(link, &bytes, &mut self.vehicle);
         }
         self.mav.before_step(&mut self.vehicle);
@@ -493,6 +504,7 @@ impl VehicleLoop {
             datagrams_in: 0,
             datagrams_out: 0,
             dropped_in: 0,
+            rate_limited: 0,
             dropped_out: self.dropped_out,
         }
     }

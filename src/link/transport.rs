@@ -1,8 +1,8 @@
 //! UDP: one socket per link, as PX4 SITL. Each link sends to its configured remote until a
-//! datagram arrives and from then on to the last sender (what PX4 and `udpin` do). Runs on a
-//! tokio current-thread runtime in its own thread, so the sim thread never waits on the network:
-//! datagrams go to the sim through a bounded channel, frames come back through another; when one
-//! is full, data is dropped and counted instead of blocking.
+//! MAVLink datagram arrives, and from then on to every recent sender ([`super::peers`]); each
+//! sender has a datagram budget. Runs on a tokio current-thread runtime in its own thread, so
+//! the sims never wait on the network: datagrams go to a sim through a bounded channel, frames
+//! come back through another; when one is full, data is dropped and counted instead of blocking.
 
 use std::fs::File;
 use std::io::BufWriter;
@@ -10,11 +10,17 @@ use std::net::{SocketAddr, UdpSocket as StdUdpSocket};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{SyncSender, TrySendError};
 use std::sync::{Arc, Mutex};
+use std::time::Instant;
 
 use tokio::net::UdpSocket;
 use tokio::sync::mpsc;
 
+use super::peers::{Peers, RateLimit, looks_like_mavlink};
 use super::tlog::{TlogWriter, unix_now_us};
+
+/// Longer datagrams are refused: a frame is at most 280 bytes, and routers pack frames into one
+/// MTU (1500 bytes); this bounds the memory the inbound queue can hold.
+pub const MAX_DATAGRAM_BYTES: usize = 16 * 1024;
 
 /// A datagram for the sim: link index and bytes.
 pub type Datagram = (usize, Vec<u8>);
@@ -24,7 +30,11 @@ pub type Datagram = (usize, Vec<u8>);
 pub struct TransportStats {
     pub datagrams_in: AtomicU64,
     pub datagrams_out: AtomicU64,
+    /// Datagrams the sim had no room for (its queue full).
     pub dropped_in: AtomicU64,
+    /// Datagrams refused before the sim: over their sender's budget or larger than any
+    /// MAVLink datagram ([`MAX_DATAGRAM_BYTES`]).
+    pub rate_limited: AtomicU64,
     pub send_errors: AtomicU64,
 }
 
@@ -80,19 +90,25 @@ async fn serve_link(io: LinkIo) {
             return;
         }
     };
-    let mut remote = bound.remote;
+    let mut peers = Peers::new(bound.remote);
+    let mut limit = RateLimit::default();
     let mut buf = vec![0u8; 65_536];
     loop {
         tokio::select! {
             r = socket.recv_from(&mut buf) => match r {
                 Ok((n, from)) => {
-                    if from != remote {
-                        tracing::info!(link, %from, "replying to a new peer");
-                        remote = from;
-                    }
                     stats.datagrams_in.fetch_add(1, Ordering::Relaxed);
-                    record(&tlog, &buf[..n]);
-                    match to_sim.try_send((link, buf[..n].to_vec())) {
+                    let now = Instant::now();
+                    if n > MAX_DATAGRAM_BYTES || !limit.allow(from, now) {
+                        stats.rate_limited.fetch_add(1, Ordering::Relaxed);
+                        continue;
+                    }
+                    let bytes = &buf[..n];
+                    if looks_like_mavlink(bytes) && peers.heard(from, now) {
+                        tracing::info!(link, %from, "new peer");
+                    }
+                    record(&tlog, bytes);
+                    match to_sim.try_send((link, bytes.to_vec())) {
                         Ok(()) => {}
                         Err(TrySendError::Full(_)) => { stats.dropped_in.fetch_add(1, Ordering::Relaxed); }
                         Err(TrySendError::Disconnected(_)) => return,
@@ -104,11 +120,11 @@ async fn serve_link(io: LinkIo) {
             frame = from_sim.recv() => {
                 let Some(frame) = frame else { return };
                 record(&tlog, &frame);
-                match socket.send_to(&frame, remote).await {
-                    Ok(_) => { stats.datagrams_out.fetch_add(1, Ordering::Relaxed); }
-                    Err(e) => {
+                stats.datagrams_out.fetch_add(1, Ordering::Relaxed);
+                for to in peers.targets(Instant::now()) {
+                    if let Err(e) = socket.send_to(&frame, to).await {
                         stats.send_errors.fetch_add(1, Ordering::Relaxed);
-                        tracing::trace!(link, error = %e, "send failed");
+                        tracing::trace!(link, %to, error = %e, "send failed");
                     }
                 }
             }

@@ -59,6 +59,8 @@ const PROXIMITY_ENTER: f64 = 1.02;
 const PROXIMITY_LEAVE: f64 = 1.01;
 /// Bad-input reports at most this often, s of sim time.
 const BAD_INPUT_REPORT_S: f64 = 2.0;
+/// PARAM_VALUEs of a list transfer sent per tick: at 1 kHz the whole list takes ~0.1 s.
+const PARAM_LIST_PER_TICK: usize = 1;
 
 pub struct MavVehicle {
     system_id: u8,
@@ -87,6 +89,8 @@ pub struct MavVehicle {
     /// Sim time of the last GCS HEARTBEAT (None: none yet), and whether its loss was acted on.
     gcs_heartbeat_at: Option<SimTime>,
     gcs_loss_handled: bool,
+    /// Per link: the next PARAM_VALUE index of a list transfer in progress.
+    param_list: Vec<Option<usize>>,
 }
 
 fn mav_result(r: &Result<(), Refusal>) -> MavResult {
@@ -152,6 +156,7 @@ impl MavVehicle {
             battery_failsafe: BatteryFailsafe::default(),
             gcs_heartbeat_at: None,
             gcs_loss_handled: false,
+            param_list: vec![None; lc.endpoints.len()],
             params,
         }
     }
@@ -338,6 +343,12 @@ impl MavVehicle {
                         self.send_all(&m);
                         if let Some(w) = warning {
                             self.text_all(true, &w);
+                        }
+                    }
+                    ParamReply::List => {
+                        // A request during a transfer joins it.
+                        if let Some(l @ None) = self.param_list.get_mut(link) {
+                            *l = Some(0);
                         }
                     }
                     ParamReply::None => {}
@@ -792,6 +803,23 @@ impl MavVehicle {
     }
 
     /// After `vehicle.step()`: battery, events, streams and protocol timeouts.
+    /// The next PARAM_VALUEs of every list transfer in progress.
+    fn send_param_lists(&mut self) {
+        for link in 0..self.param_list.len() {
+            for _ in 0..PARAM_LIST_PER_TICK {
+                let Some(i) = self.param_list[link] else {
+                    break;
+                };
+                let next = self.params.value_message(i);
+                self.param_list[link] = next.as_ref().map(|_| i + 1);
+                match next {
+                    Some(m) => self.send(link, &m),
+                    None => break,
+                }
+            }
+        }
+    }
+
     pub fn after_step(&mut self, vehicle: &SimVehicle) {
         let now = vehicle.time();
         let tel = vehicle.telemetry();
@@ -811,6 +839,7 @@ impl MavVehicle {
             }
             self.bad.bad_missions = self.mission.failed_uploads;
         }
+        self.send_param_lists();
         self.watch_proximity(&tel, vehicle);
         self.report_bad_input(now);
         if vehicle.phase() == Phase::Fault && !self.fault_phase_reported {
@@ -1053,6 +1082,56 @@ mod tests {
         let v = SimVehicle::on_ground(&c, 0.0, 0.0, 0.0).unwrap();
         let m = MavVehicle::new(&c, &v, 0);
         (v, m)
+    }
+
+    /// A flood of PARAM_REQUEST_LIST gives one paced list per link, not one list per request.
+    #[test]
+    fn repeated_list_requests_join_the_transfer_in_progress() {
+        let (mut v, mut m) = vehicle();
+        let header = MavHeader {
+            system_id: 255,
+            component_id: 190,
+            sequence: 0,
+        };
+        let list = codec::encode(
+            &header,
+            &MavMessage::PARAM_REQUEST_LIST(PARAM_REQUEST_LIST_DATA {
+                target_system: 1,
+                target_component: 1,
+            }),
+        );
+        let mut indices = Vec::new();
+        let mut most_per_tick = 0;
+        for tick in 0..500 {
+            if tick < 50 {
+                m.receive(0, &list, &mut v);
+            }
+            m.before_step(&mut v);
+            v.step();
+            m.after_step(&v);
+            let mut this_tick = 0;
+            for o in m.take_outgoing() {
+                if let Ok((_, MavMessage::PARAM_VALUE(p))) =
+                    mavlink::MavlinkReader::new(&o.bytes[..]).read_any_message::<MavMessage>()
+                {
+                    assert_eq!(o.link, 0, "the list goes to the asking link");
+                    indices.push(p.param_index as usize);
+                    this_tick += 1;
+                }
+            }
+            most_per_tick = most_per_tick.max(this_tick);
+        }
+        let count = m.params().count();
+        assert_eq!(
+            indices,
+            (0..count).collect::<Vec<_>>(),
+            "each index once, in order"
+        );
+        assert_eq!(most_per_tick, PARAM_LIST_PER_TICK);
+        // Once done, a new request starts a new transfer.
+        m.receive(0, &list, &mut v);
+        m.after_step(&v);
+        assert_eq!(m.take_outgoing().len(), 1);
     }
 
     /// Every stream of every link arrives at its configured rate, with the frame count per

@@ -27,6 +27,26 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+def free_consecutive_ports(n: int) -> int:
+    """The first of `n` consecutive free UDP ports (a swarm's API links send to base + i)."""
+    import random
+    for _ in range(100):
+        base = random.randrange(20000, 60000 - n)
+        socks = []
+        try:
+            for i in range(n):
+                s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+                socks.append(s)
+                s.bind(("127.0.0.1", base + i))
+            return base
+        except OSError:
+            continue
+        finally:
+            for s in socks:
+                s.close()
+    raise RuntimeError("no %d consecutive free UDP ports" % n)
+
+
 def north_east(lat_deg, lon_deg):
     import math
     return ((lat_deg - HOME_LAT) * M_PER_DEG, (lon_deg - HOME_LON) * M_PER_DEG * math.cos(math.radians(HOME_LAT)))
@@ -38,18 +58,20 @@ def lat_lon(north_m, east_m):
 
 
 class Sitl:
-    """A running `tiltsim run` whose GCS link sends to `gcs_port` and API link to `api_port`."""
+    """A running `tiltsim run` whose GCS link sends to `gcs_port` and API link to `api_port`;
+    with `count` > 1 a `tiltsim swarm`, whose vehicle i sends API traffic to `api_port` + i."""
 
-    def __init__(self, tmp: Path, speed: float, mission=None, extra_args=()):
+    def __init__(self, tmp: Path, speed: float, mission=None, extra_args=(), count=1):
         self.gcs_port = free_port()
-        self.api_port = free_port()
+        self.api_port = free_port() if count == 1 else free_consecutive_ports(count)
         cfg = tmp / "ports.toml"
         cfg.write_text(
             "[link.gcs]\nlocal_port = 0\nremote = \"127.0.0.1:%d\"\n"
             "[link.api]\nlocal_port = 0\nremote = \"127.0.0.1:%d\"\n" % (self.gcs_port, self.api_port)
         )
         self.out = tmp / "run"
-        args = [str(BINARY), "--config", str(cfg), "run", "--speed", str(speed), "--out", str(self.out)]
+        command = ["run"] if count == 1 else ["swarm", "--count", str(count)]
+        args = [str(BINARY), "--config", str(cfg), *command, "--speed", str(speed), "--out", str(self.out)]
         if mission:
             args += ["--mission", str(mission)]
         args += list(extra_args)
@@ -71,8 +93,8 @@ class Sitl:
 def sitl_factory(tmp_path):
     started = []
 
-    def start(speed=5.0, mission=None, extra_args=()):
-        s = Sitl(tmp_path, speed, mission, extra_args)
+    def start(speed=5.0, mission=None, extra_args=(), count=1):
+        s = Sitl(tmp_path, speed, mission, extra_args, count)
         started.append(s)
         return s
 

@@ -67,11 +67,19 @@ fn a_non_finite_trajectory_is_refused_and_the_vehicle_keeps_holding() {
 }
 
 fn hover_with_fault(fault: tiltsim::sim::fault::Fault) -> (SimVehicle, f64) {
+    hover_with_faults(&[fault])
+}
+
+/// Hovers at 10 m, injects `faults` at t = 1 s, holds for 15 s; returns the vehicle and the
+/// largest distance from the hover point.
+fn hover_with_faults(faults: &[tiltsim::sim::fault::Fault]) -> (SimVehicle, f64) {
     let config = thesis_config();
     let hold = Pose::level(Vec3::new(0.0, 0.0, 10.0), 0.0);
     let mut v = SimVehicle::hovering(&config, hold).unwrap();
     v.run_until(SimTime::from_secs_f64(1.0));
-    v.inject_fault(fault);
+    for f in faults {
+        v.inject_fault(*f);
+    }
     let mut max_err: f64 = 0.0;
     for k in 1..=150 {
         v.run_until(SimTime::from_secs_f64(1.0 + 0.1 * k as f64));
@@ -96,6 +104,61 @@ fn the_vehicle_keeps_flying_on_five_rotors() {
         (t.p_w - Vec3::new(0.0, 0.0, 10.0)).norm() < 0.02,
         "settles back at {:?}",
         t.p_w
+    );
+}
+
+/// Beyond one rotor, physics decides. Roll and pitch balance only through the vertical thrust
+/// of the rotors left (tilting moves thrust sideways, which makes yaw). Failed 1 and 4
+/// (opposite): the four others share m g at Omega = m g / (4 c_f) = 4905, w = 70.036 rad/s; their
+/// drag torques cancel (spins -1, +1, +1, -1). Failed 1, 3 and 5: rotors 2, 4, 6 (all spin -1)
+/// carry m g / 3 each and tilt so that L c_f Omega sin(alpha) = c_tau Omega cancels their drag:
+/// sin(alpha) = c_tau / (L c_f) = 0.002, Omega = m g / (3 c_f cos(alpha)), w = 80.8703 rad/s.
+/// Failed 3 and 4 (adjacent): only the pair at 60 and 240 deg can balance, and two rotors give at
+/// most 2 c_f w_max^2 = 16.2 N < m g = 19.62 N, so no controller can hold it: it comes down.
+#[test]
+fn more_rotor_failures_fly_exactly_where_the_physics_allows() {
+    use tiltsim::sim::fault::Fault;
+    let failed = |rotors: &[usize]| {
+        let faults: Vec<Fault> = rotors
+            .iter()
+            .map(|&rotor| Fault::RotorFailure { rotor })
+            .collect();
+        hover_with_faults(&faults)
+    };
+    let (m, g, c_f, c_tau, l): (f64, f64, f64, f64, f64) = (2.0, 9.81, 1e-3, 1e-6, 0.5);
+
+    let (v, max_err) = failed(&[0, 3]);
+    let w = v.telemetry().rotor_speed_rad_s;
+    let hand = (m * g / (4.0 * c_f)).sqrt();
+    assert!(max_err < 0.1, "opposite pair: max error {max_err} m");
+    for i in [1, 2, 4, 5] {
+        assert!((w[i] - hand).abs() < 1e-3, "rotor {i}: {} vs {hand}", w[i]);
+    }
+
+    let (v, max_err) = failed(&[0, 2, 4]);
+    let t = v.telemetry();
+    let sin_a = c_tau / (l * c_f);
+    let hand = (m * g / (3.0 * c_f * (1.0 - sin_a * sin_a).sqrt())).sqrt();
+    assert!(max_err < 0.1, "alternate three: max error {max_err} m");
+    for i in [1, 3, 5] {
+        assert!(
+            (t.rotor_speed_rad_s[i] - hand).abs() < 1e-3,
+            "rotor {i}: {} vs {hand}",
+            t.rotor_speed_rad_s[i]
+        );
+        assert!(
+            (t.alpha[i].sin().abs() - sin_a).abs() < 1e-4,
+            "tilt {}",
+            t.alpha[i]
+        );
+    }
+
+    let (v, _) = failed(&[2, 3]);
+    assert!(2.0 * c_f * 90.0f64.powi(2) < m * g);
+    assert!(
+        v.telemetry().p_w.z < 1.0,
+        "adjacent pair cannot hover: {:?}",
+        v.telemetry().p_w
     );
 }
 

@@ -127,6 +127,26 @@ fn more_rotor_failures_fly_exactly_where_the_physics_allows() {
     };
     let (m, g, c_f, c_tau, l): (f64, f64, f64, f64, f64) = (2.0, 9.81, 1e-3, 1e-6, 0.5);
 
+    let margin = |rotors: &[usize]| {
+        let mut v = SimVehicle::hovering(&thesis_config(), Pose::level(Vec3::z(), 0.0)).unwrap();
+        for &rotor in rotors {
+            v.inject_fault(Fault::RotorFailure { rotor });
+        }
+        v.hover_margin()
+    };
+    // Balanced thrust over weight, v_max = c_f w_max^2 = 8.1 N, m g = 19.62 N.
+    let v_max = c_f * 90.0f64.powi(2);
+    for (rotors, hand) in [
+        (&[][..], 6.0 * v_max),
+        (&[2][..], 4.0 * v_max),
+        (&[0, 3][..], 4.0 * v_max),
+        (&[0, 2, 4][..], 3.0 * v_max),
+        (&[2, 3][..], 2.0 * v_max),
+    ] {
+        let got = margin(rotors);
+        assert!((got - hand / (m * g)).abs() < 1e-9, "{rotors:?}: {got}");
+    }
+
     let (v, max_err) = failed(&[0, 3]);
     let w = v.telemetry().rotor_speed_rad_s;
     let hand = (m * g / (4.0 * c_f)).sqrt();

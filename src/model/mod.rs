@@ -6,6 +6,7 @@
 pub mod allocation;
 pub mod cost;
 pub mod energy;
+pub mod failure;
 pub mod geometry;
 pub mod proximity;
 pub mod terms;

@@ -222,6 +222,16 @@ impl SimVehicle {
         self.controller.set_actuator_health(health);
     }
 
+    /// The most balanced vertical thrust the working rotors can give, over the weight (out of
+    /// ground effect, [`crate::model::failure`]): below 1 no controller can hold a hover.
+    pub fn hover_margin(&self) -> f64 {
+        let g = &self.plant.geom;
+        let working: Vec<bool> = self.plant.health.rotor_failed.iter().map(|f| !f).collect();
+        let thrust_max = g.c_f * self.plant.limits.omega_sq_max;
+        crate::model::failure::max_balanced_thrust(&g.rotor_pos_b, thrust_max, &working)
+            / (g.mass_kg * g.gravity)
+    }
+
     /// The current pose of the vehicle (truth).
     pub fn pose(&self) -> Pose {
         let s = &self.plant.state;

@@ -22,7 +22,7 @@ pub fn max_balanced_thrust(rotor_pos_b: &[Vec3], thrust_max_n: f64, working: &[b
         .collect();
     let k = idx.len();
     // 2^k bound choices: beyond 16 rotors this would be slow, and no such vehicle is configured.
-    if k == 0 || k > 16 || !(thrust_max_n > 0.0) {
+    if k == 0 || k > 16 || thrust_max_n.is_nan() || thrust_max_n <= 0.0 {
         return 0.0;
     }
     let scale = rotor_pos_b

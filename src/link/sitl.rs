@@ -192,7 +192,7 @@ impl Sitl {
         let mut sims = Vec::new();
         for (k, group) in groups.into_iter().enumerate() {
             let (stop, stats, speed) = (stop.clone(), stats.clone(), opts.speed);
-            let h = std::thread::Builder::new()
+            let spawned = std::thread::Builder::new()
                 .name(format!("tiltsim-sim-{k}"))
                 .spawn(move || {
                     let mut out = run_sim_thread(group, speed, end, &stop);
@@ -204,9 +204,15 @@ impl Sitl {
                         run.rate_limited = s.rate_limited.load(Ordering::Relaxed);
                     }
                     out
-                })
-                .map_err(SitlError::Thread)?;
-            sims.push(h);
+                });
+            match spawned {
+                Ok(h) => sims.push(h),
+                Err(e) => {
+                    // The threads already started must not run on without an owner.
+                    stop.store(true, Ordering::Relaxed);
+                    return Err(SitlError::Thread(e));
+                }
+            }
         }
         Ok(Sitl {
             local_addrs,
@@ -222,7 +228,7 @@ impl Sitl {
     }
 
     /// Stops all threads, flushes the logs and returns what the run measured, per vehicle in
-    /// instance order (empty if a sim thread died).
+    /// instance order (the vehicles of a sim thread that panicked are missing).
     pub fn stop(mut self) -> Vec<RunStats> {
         self.stop.store(true, Ordering::Relaxed);
         let mut all = Vec::new();

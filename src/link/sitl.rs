@@ -191,11 +191,11 @@ impl Sitl {
         let end = opts.duration_s.map(SimTime::from_secs_f64);
         let mut sims = Vec::new();
         for (k, group) in groups.into_iter().enumerate() {
-            let (stop, stats, speed) = (stop.clone(), stats.clone(), opts.speed);
+            let (thread_stop, stats, speed) = (stop.clone(), stats.clone(), opts.speed);
             let spawned = std::thread::Builder::new()
                 .name(format!("tiltsim-sim-{k}"))
                 .spawn(move || {
-                    let mut out = run_sim_thread(group, speed, end, &stop);
+                    let mut out = run_sim_thread(group, speed, end, &thread_stop);
                     for (i, run) in &mut out {
                         let s = &stats[*i];
                         run.datagrams_in = s.datagrams_in.load(Ordering::Relaxed);

@@ -174,6 +174,39 @@ pub(crate) fn frame_v2(header: &MavHeader, msgid: u32, extra_crc: u8, payload: &
     f
 }
 
+/// A CRC-valid MAVLink 2 frame of message `msgid` whose payload comes from arbitrary bytes,
+/// addressed to `target_system` (component 1 for commands), so that hostile payloads (NaN, huge
+/// values, enum values the dialect does not know) pass the CRC and addressing checks and reach
+/// the handlers. For property tests and fuzzing: random bytes almost never pass the CRC.
+pub fn frame_addressed_to(
+    header: &MavHeader,
+    msgid: u32,
+    payload: &[u8],
+    target_system: u8,
+) -> Vec<u8> {
+    // MAVLink 2 payloads are at most 255 bytes; the length byte cannot say more.
+    let payload = &payload[..payload.len().min(255)];
+    let extra_crc = MavMessage::extra_crc(msgid);
+    if msgid == COMMAND_LONG_ID || msgid == COMMAND_INT_ID {
+        // Decoded by hand (raw_command), whatever the command id: patch the target bytes.
+        let mut p = payload.to_vec();
+        p.resize(p.len().max(33), 0);
+        p[30] = target_system;
+        p[31] = super::identity::AUTOPILOT_COMPID;
+        return frame_v2(header, msgid, extra_crc, &p);
+    }
+    match MavMessage::parse(MavlinkVersion::V2, msgid, payload) {
+        Ok(mut msg) => {
+            if let Some(t) = msg.target_system_id_mut() {
+                *t = target_system;
+            }
+            encode(header, &msg)
+        }
+        // Undecodable payloads still make CRC-valid frames (the vehicle counts them).
+        Err(_) => frame_v2(header, msgid, extra_crc, payload),
+    }
+}
+
 /// Serialises a message as MAVLink 2.
 pub fn encode(header: &MavHeader, msg: &MavMessage) -> Vec<u8> {
     let mut payload = [0u8; 255];
@@ -257,6 +290,32 @@ mod tests {
             u16::from_le_bytes([raw.payload()[0], raw.payload()[1]]),
             31_337
         );
+    }
+
+    #[test]
+    fn addressed_frames_pass_the_crc_and_carry_the_target() {
+        use mavlink::Message;
+        // COMMAND_LONG with a NaN param1 and a command id the dialect does not know.
+        let mut cmd = vec![0xFF; 4];
+        cmd.resize(30, 0);
+        cmd[28..30].copy_from_slice(&31_337u16.to_le_bytes());
+        let d = decode_datagram(&frame_addressed_to(&gcs(), 76, &cmd, 1));
+        let Inbound::Command(_, c) = d.frames[0] else {
+            panic!("{:?}", d.frames)
+        };
+        assert!(c.p[0].is_nan());
+        assert_eq!((c.command, c.target_system, c.target_component), (31_337, 1, 1));
+        // MISSION_COUNT from 4 bytes: count 0x0707, target patched from 7 to 1.
+        let d = decode_datagram(&frame_addressed_to(&gcs(), 44, &[7; 4], 1));
+        assert_eq!((d.garbage_bytes, d.undecodable), (0, 0));
+        let Inbound::Message(_, m) = &d.frames[0] else {
+            panic!("{:?}", d.frames)
+        };
+        assert!(matches!(**m, MavMessage::MISSION_COUNT(ref x) if x.count == 0x0707));
+        assert_eq!(m.target_system_id(), Some(1));
+        // A payload the dialect refuses (HEARTBEAT autopilot 200) still passes the CRC.
+        let d = decode_datagram(&frame_addressed_to(&gcs(), 0, &[0, 0, 0, 0, 0, 200], 1));
+        assert_eq!((d.frames.len(), d.garbage_bytes, d.undecodable), (0, 0, 1));
     }
 
     #[test]

@@ -98,6 +98,12 @@ fn mav_result(r: &Result<(), Refusal>) -> MavResult {
 }
 
 impl MavVehicle {
+    /// The message ids [`MavVehicle::receive`] acts on (besides replies it ignores): with
+    /// [`codec::frame_addressed_to`], what property tests and the fuzz target feed it.
+    pub const HANDLED_MESSAGE_IDS: [u32; 23] = [
+        0, 4, 11, 20, 21, 23, 39, 40, 41, 43, 44, 45, 47, 51, 73, 75, 76, 82, 84, 86, 110, 111, 256,
+    ];
+
     /// `links` = number of UDP links (stream tables), from `config.link.endpoints`.
     pub fn new(config: &Config, vehicle: &SimVehicle, unix_epoch_at_start_us: u64) -> MavVehicle {
         let lc = &config.link;
@@ -985,11 +991,6 @@ mod tests {
     use mavlink::Message;
     use proptest::prelude::*;
 
-    /// Message ids the vehicle handles, so that random payloads reach every handler.
-    const HANDLED: [u32; 20] = [
-        0, 11, 20, 21, 23, 39, 40, 41, 43, 44, 45, 47, 51, 73, 75, 76, 82, 84, 86, 111,
-    ];
-
     /// Steps sim and link until `until_s`; returns the CRITICAL STATUSTEXTs with their times.
     fn run_collecting_critical(
         v: &mut SimVehicle,
@@ -1055,33 +1056,26 @@ mod tests {
         (v, m)
     }
 
+    #[test]
+    fn the_handled_ids_are_dialect_messages() {
+        for id in MavVehicle::HANDLED_MESSAGE_IDS {
+            assert!(MavMessage::default_message_from_id(id).is_some(), "{id}");
+        }
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(300))]
 
         /// CRC-valid frames with arbitrary payloads (NaN, huge values, bad enums) addressed to us,
         /// and raw noise, never panic; the vehicle keeps stepping.
         #[test]
-        fn arbitrary_frames_never_panic(frames in prop::collection::vec((0usize..HANDLED.len(), prop::collection::vec(any::<u8>(), 0..60)), 1..20),
+        fn arbitrary_frames_never_panic(frames in prop::collection::vec((0usize..MavVehicle::HANDLED_MESSAGE_IDS.len(), prop::collection::vec(any::<u8>(), 0..60)), 1..20),
                                         noise in prop::collection::vec(any::<u8>(), 0..300)) {
             let (mut v, mut m) = vehicle();
             let header = MavHeader { system_id: 255, component_id: 190, sequence: 0 };
-            for (k, mut payload) in frames {
-                let id = HANDLED[k];
-                // Address the frames to us, so that they reach the handlers.
-                let bytes = if id == 75 || id == 76 {
-                    payload.resize(33, 0);
-                    payload[30] = 1;
-                    payload[31] = 1;
-                    codec::frame_v2(&header, id, MavMessage::extra_crc(id), &payload)
-                } else {
-                    match MavMessage::parse(mavlink::MavlinkVersion::V2, id, &payload) {
-                        Ok(mut msg) => {
-                            if let Some(t) = msg.target_system_id_mut() { *t = 1; }
-                            codec::encode(&header, &msg)
-                        }
-                        Err(_) => codec::frame_v2(&header, id, MavMessage::extra_crc(id), &payload),
-                    }
-                };
+            for (k, payload) in frames {
+                let id = MavVehicle::HANDLED_MESSAGE_IDS[k];
+                let bytes = codec::frame_addressed_to(&header, id, &payload, 1);
                 m.receive(0, &bytes, &mut v);
                 m.before_step(&mut v);
                 v.step();

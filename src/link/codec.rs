@@ -304,7 +304,10 @@ mod tests {
             panic!("{:?}", d.frames)
         };
         assert!(c.p[0].is_nan());
-        assert_eq!((c.command, c.target_system, c.target_component), (31_337, 1, 1));
+        assert_eq!(
+            (c.command, c.target_system, c.target_component),
+            (31_337, 1, 1)
+        );
         // MISSION_COUNT from 4 bytes: count 0x0707, target patched from 7 to 1.
         let d = decode_datagram(&frame_addressed_to(&gcs(), 44, &[7; 4], 1));
         assert_eq!((d.garbage_bytes, d.undecodable), (0, 0));

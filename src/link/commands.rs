@@ -4,7 +4,8 @@
 use super::codec::RawCommand;
 use super::convert::{GeoFrame, yaw_world_from_ned};
 use super::identity::{RequestedMode, mode_from_px4};
-use crate::model::Vec3;
+use crate::model::{N, Vec3};
+use crate::sim::fault::Fault;
 
 /// MAV_CMD ids this vehicle knows (common.xml numbers).
 pub mod id {
@@ -21,6 +22,7 @@ pub mod id {
     pub const PREFLIGHT_REBOOT_SHUTDOWN: u16 = 246;
     pub const MISSION_START: u16 = 300;
     pub const COMPONENT_ARM_DISARM: u16 = 400;
+    pub const INJECT_FAILURE: u16 = 420;
     pub const GET_MESSAGE_INTERVAL: u16 = 510;
     pub const SET_MESSAGE_INTERVAL: u16 = 511;
     pub const REQUEST_MESSAGE: u16 = 512;
@@ -33,6 +35,69 @@ const FORCE_MAGIC: f32 = 21196.0;
 const AUTOPILOT_VERSION_ID: u32 = 148;
 const MAV_FRAME_GLOBAL_RELATIVE_ALT: u8 = 3;
 const MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: u8 = 6;
+/// FAILURE_UNIT and FAILURE_TYPE values of common.xml that map onto the sim's faults.
+const FAILURE_UNIT_SYSTEM_MOTOR: f32 = 101.0;
+const FAILURE_UNIT_SYSTEM_SERVO: f32 = 102.0;
+const FAILURE_TYPE_OFF: f32 = 1.0;
+const FAILURE_TYPE_STUCK: f32 = 2.0;
+
+/// MAV_CMD_INJECT_FAILURE decoded: what fails, on which rotors (bit i = rotor i, 0-based).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Injection {
+    /// SYSTEM_MOTOR + OFF: the motors stop.
+    MotorsOff(u8),
+    /// SYSTEM_SERVO + STUCK: the tilt servos freeze where they are.
+    ServosStuck(u8),
+    /// A unit or type the sim has no fault for (sensors, battery, FAILURE_TYPE_OK, ...).
+    Unsupported,
+    /// An instance that does not exist (param3 > rotor count, or a bad param4 bitmask).
+    NoSuchInstance,
+}
+
+impl Injection {
+    /// The sim faults to strike (none for the refusals).
+    pub fn faults(self) -> Vec<Fault> {
+        let (mask, stuck) = match self {
+            Injection::MotorsOff(m) => (m, false),
+            Injection::ServosStuck(m) => (m, true),
+            Injection::Unsupported | Injection::NoSuchInstance => return Vec::new(),
+        };
+        (0..N)
+            .filter(|i| mask & (1 << i) != 0)
+            .map(|rotor| match stuck {
+                true => Fault::TiltStuck {
+                    rotor,
+                    angle_rad: None,
+                },
+                false => Fault::RotorFailure { rotor },
+            })
+            .collect()
+    }
+}
+
+/// param3 instance (1-based, 0 = all) or, when NaN, param4 bitmask (bit 0 = first instance).
+fn failure_instances(p3: f32, p4: f32) -> Option<u8> {
+    let all = (1u16 << N) - 1;
+    let mask = if p3.is_nan() {
+        (p4.fract() == 0.0 && p4 >= 1.0 && p4 <= all as f32).then_some(p4 as u16)?
+    } else if p3 == 0.0 {
+        all
+    } else if p3.fract() == 0.0 && p3 >= 1.0 && p3 <= N as f32 {
+        1 << (p3 as u16 - 1)
+    } else {
+        return None;
+    };
+    u8::try_from(mask).ok()
+}
+
+fn injection(c: &RawCommand) -> Injection {
+    let make = match (c.p[0], c.p[1]) {
+        (FAILURE_UNIT_SYSTEM_MOTOR, FAILURE_TYPE_OFF) => Injection::MotorsOff,
+        (FAILURE_UNIT_SYSTEM_SERVO, FAILURE_TYPE_STUCK) => Injection::ServosStuck,
+        _ => return Injection::Unsupported,
+    };
+    failure_instances(c.p[2], c.p[3]).map_or(Injection::NoSuchInstance, make)
+}
 
 /// What a command asks for.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -75,6 +140,8 @@ pub enum Request {
         interval_us: f64,
     },
     GetMessageInterval(u32),
+    /// MAV_CMD_INJECT_FAILURE (PX4: only with SYS_FAILURE_EN = 1).
+    InjectFailure(Injection),
     Reboot,
     Terminate,
     Unsupported,
@@ -226,6 +293,7 @@ pub fn decode(c: &RawCommand, ctx: &CommandContext) -> Request {
             Some(m) if m >= 0.0 => Request::GetMessageInterval(m as u32),
             _ => Request::Invalid("bad message id"),
         },
+        id::INJECT_FAILURE => Request::InjectFailure(injection(c)),
         id::PREFLIGHT_REBOOT_SHUTDOWN => Request::Reboot,
         id::DO_FLIGHTTERMINATION => Request::Terminate,
         _ => Request::Unsupported,
@@ -321,6 +389,47 @@ mod tests {
             decode(&cmd(520, [1., 0., 0., 0., 0., 0., 0.]), &ctx()),
             Request::RequestMessage(148)
         );
+    }
+
+    #[test]
+    fn inject_failure_units_types_and_instances() {
+        let inj =
+            |p: [f32; 4]| match decode(&cmd(420, [p[0], p[1], p[2], p[3], 0., 0., 0.]), &ctx()) {
+                Request::InjectFailure(i) => i,
+                other => panic!("{other:?}"),
+            };
+        let nan = f32::NAN;
+        assert_eq!(inj([101., 1., 3., 0.]), Injection::MotorsOff(0b100));
+        assert_eq!(inj([101., 1., 0., 0.]), Injection::MotorsOff(0b11_1111));
+        assert_eq!(inj([102., 2., 6., 0.]), Injection::ServosStuck(0b10_0000));
+        // param3 NaN: the param4 bitmask
+        assert_eq!(inj([102., 2., nan, 5.]), Injection::ServosStuck(0b101));
+        for bad in [
+            [101., 1., 7., 0.],
+            [101., 1., nan, 64.],
+            [101., 1., nan, 0.],
+            [101., 1., 1.5, 0.],
+        ] {
+            assert_eq!(inj(bad), Injection::NoSuchInstance, "{bad:?}");
+        }
+        for unsupported in [
+            [101., 2., 1., 0.],
+            [102., 1., 1., 0.],
+            [101., 0., 1., 0.],
+            [4., 1., 1., 0.],
+            [nan, 1., 1., 0.],
+        ] {
+            assert_eq!(inj(unsupported), Injection::Unsupported, "{unsupported:?}");
+        }
+        let f = Injection::MotorsOff(0b100_001).faults();
+        assert_eq!(
+            f,
+            [
+                Fault::RotorFailure { rotor: 0 },
+                Fault::RotorFailure { rotor: 5 }
+            ]
+        );
+        assert!(Injection::NoSuchInstance.faults().is_empty());
     }
 
     #[test]

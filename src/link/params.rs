@@ -230,6 +230,13 @@ pub const TABLE: &[ParamSpec] = &[
         0.0,
         "hardware in the loop: off (read only)",
     ),
+    i(
+        "SYS_FAILURE_EN",
+        0.0,
+        0.0,
+        1.0,
+        "failure injection (MAV_CMD_INJECT_FAILURE): 0 refused, 1 allowed",
+    ),
     f(
         "TS_OFF_W",
         3.0,

@@ -8,7 +8,7 @@ use mavlink::dialects::common::*;
 use super::battery::Battery;
 use super::battery_failsafe::{self, BatteryFailsafe};
 use super::codec::{self, Inbound, RawCommand};
-use super::commands::{self, CommandContext, Request};
+use super::commands::{self, CommandContext, Injection, Request};
 use super::convert::GeoFrame;
 use super::identity::{self, RequestedMode};
 use super::mission_items::{self, ItemContext};
@@ -22,7 +22,7 @@ use crate::autopilot::{Autopilot, Event, FlightMode, MissionState, Refusal};
 use crate::config::link::BatteryConfig;
 use crate::config::{Config, ControllerConfig};
 use crate::control::Pose;
-use crate::sim::fault::ScheduledFault;
+use crate::sim::fault::{Fault, ScheduledFault};
 use crate::sim::{Phase, SimVehicle};
 use crate::time::SimTime;
 
@@ -195,6 +195,12 @@ impl MavVehicle {
     pub fn schedule_faults(&mut self, faults: &[ScheduledFault]) {
         self.faults.extend_from_slice(faults);
         self.faults.sort_by_key(|f| std::cmp::Reverse(f.at));
+    }
+
+    /// An actuator fault, now (`--fault` at its time, MAV_CMD_INJECT_FAILURE), announced to all.
+    fn strike(&mut self, fault: Fault, vehicle: &mut SimVehicle) {
+        vehicle.inject_fault(fault);
+        self.critical_all(&format!("Fault: {fault}"));
     }
 
     /// Frames produced since the last call.
@@ -687,6 +693,23 @@ impl MavVehicle {
                 self.text_all(true, "Flight termination: motors off");
                 self.autopilot.disarm(true, vehicle)
             }
+            // PX4 order: disabled refuses everything, then the simulator's support is checked.
+            Request::InjectFailure(_) if self.params.get("SYS_FAILURE_EN") != 1.0 => Err(
+                Refusal::Denied("Failure injection disabled (SYS_FAILURE_EN = 0)"),
+            ),
+            Request::InjectFailure(Injection::Unsupported) => {
+                return MavResult::MAV_RESULT_UNSUPPORTED;
+            }
+            Request::InjectFailure(Injection::NoSuchInstance) => {
+                self.bad.bad_commands += 1;
+                Err(Refusal::Denied("Failure injection: no such instance"))
+            }
+            Request::InjectFailure(i) => {
+                for f in i.faults() {
+                    self.strike(f, vehicle);
+                }
+                Ok(())
+            }
             Request::Reboot | Request::Unsupported => return MavResult::MAV_RESULT_UNSUPPORTED,
             Request::Invalid(reason) => {
                 self.bad.bad_commands += 1;
@@ -721,8 +744,7 @@ impl MavVehicle {
     /// Before `vehicle.step()`: the autopilot sets the reference.
     pub fn before_step(&mut self, vehicle: &mut SimVehicle) {
         while let Some(f) = self.faults.pop_if(|f| f.at <= vehicle.time()) {
-            vehicle.inject_fault(f.fault);
-            self.critical_all(&format!("Fault: {}", f.fault));
+            self.strike(f.fault, vehicle);
         }
         self.check_battery(vehicle);
         self.check_gcs_link(vehicle);
@@ -1091,14 +1113,125 @@ mod tests {
         }
     }
 
+    /// What went out on link 0 (texts and events go to every link).
+    fn outgoing_messages(m: &mut MavVehicle) -> Vec<MavMessage> {
+        m.take_outgoing()
+            .iter()
+            .filter(|o| o.link == 0)
+            .filter_map(|o| {
+                mavlink::MavlinkReader::new(&o.bytes[..])
+                    .read_any_message::<MavMessage>()
+                    .ok()
+                    .map(|x| x.1)
+            })
+            .collect()
+    }
+
+    const GCS: MavHeader = MavHeader {
+        system_id: 255,
+        component_id: 190,
+        sequence: 0,
+    };
+
+    /// Sends MAV_CMD_INJECT_FAILURE, steps once; the ACK result and the CRITICAL texts.
+    fn inject(
+        m: &mut MavVehicle,
+        v: &mut SimVehicle,
+        unit: f32,
+        kind: f32,
+        instance: f32,
+    ) -> (MavResult, Vec<String>) {
+        let cmd = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            param1: unit,
+            param2: kind,
+            param3: instance,
+            command: MavCmd::MAV_CMD_INJECT_FAILURE,
+            target_system: 1,
+            target_component: 1,
+            ..Default::default()
+        });
+        m.receive(0, &codec::encode(&GCS, &cmd), v);
+        let out = outgoing_messages(m);
+        let result = out.iter().find_map(|x| match x {
+            MavMessage::COMMAND_ACK(a) => Some(a.result),
+            _ => None,
+        });
+        let texts = out
+            .iter()
+            .filter_map(|x| match x {
+                MavMessage::STATUSTEXT(t) if t.severity == MavSeverity::MAV_SEVERITY_CRITICAL => {
+                    Some(t.text.to_str().unwrap_or("").to_string())
+                }
+                _ => None,
+            })
+            .collect();
+        (result.expect("an ACK"), texts)
+    }
+
+    #[test]
+    fn inject_failure_needs_sys_failure_en_and_maps_onto_the_sim_faults() {
+        use MavResult::*;
+        let (mut v, mut m) = vehicle();
+        let (motor, servo, off, stuck) = (101.0, 102.0, 1.0, 2.0);
+        // GIVEN SYS_FAILURE_EN = 0 (default): refused, nothing breaks.
+        assert_eq!(inject(&mut m, &mut v, motor, off, 3.0).0, MAV_RESULT_DENIED);
+        assert!(!v.plant().health.rotor_failed.iter().any(|&f| f));
+        // WHEN it is set to 1 by PARAM_SET (INT32, bytewise as PX4)
+        let set = MavMessage::PARAM_SET(PARAM_SET_DATA {
+            param_value: f32::from_bits(1),
+            target_system: 1,
+            target_component: 1,
+            param_id: "SYS_FAILURE_EN".into(),
+            param_type: MavParamType::MAV_PARAM_TYPE_INT32,
+        });
+        m.receive(0, &codec::encode(&GCS, &set), &mut v);
+        assert_eq!(m.params().get("SYS_FAILURE_EN"), 1.0);
+        // THEN motor 3 OFF stops rotor 3 only, through the --fault path (same STATUSTEXT).
+        let (r, texts) = inject(&mut m, &mut v, motor, off, 3.0);
+        assert_eq!(
+            (r, texts),
+            (MAV_RESULT_ACCEPTED, vec!["Fault: rotor 3 failed".into()])
+        );
+        let failed = v.plant().health.rotor_failed;
+        assert_eq!(failed, [false, false, true, false, false, false]);
+        // servo 2 STUCK freezes tilt 2 where it is
+        let (r, texts) = inject(&mut m, &mut v, servo, stuck, 2.0);
+        assert_eq!(
+            (r, texts),
+            (MAV_RESULT_ACCEPTED, vec!["Fault: tilt 2 stuck".into()])
+        );
+        assert!(v.plant().health.tilt_stuck[1] && !v.plant().health.tilt_stuck[0]);
+        // units and types the sim has no fault for; instances that do not exist
+        for (unit, kind) in [
+            (motor, stuck),
+            (servo, off),
+            (motor, 0.0),
+            (0.0, off),
+            (100.0, off),
+        ] {
+            assert_eq!(
+                inject(&mut m, &mut v, unit, kind, 1.0).0,
+                MAV_RESULT_UNSUPPORTED
+            );
+        }
+        let bad_before = m.bad_input().bad_commands;
+        for instance in [7.0, -1.0, 2.5, f32::INFINITY] {
+            assert_eq!(
+                inject(&mut m, &mut v, motor, off, instance).0,
+                MAV_RESULT_DENIED
+            );
+        }
+        assert_eq!(m.bad_input().bad_commands, bad_before + 4);
+        assert_eq!(v.plant().health.rotor_failed, failed);
+        // instance 0 = all
+        let (r, texts) = inject(&mut m, &mut v, servo, stuck, 0.0);
+        assert_eq!((r, texts.len()), (MAV_RESULT_ACCEPTED, 6));
+        assert!(v.plant().health.tilt_stuck.iter().all(|&s| s));
+    }
+
     #[test]
     fn an_arm_command_is_acked_to_the_sender_and_the_heartbeat_follows() {
         let (mut v, mut m) = vehicle();
-        let header = MavHeader {
-            system_id: 255,
-            component_id: 190,
-            sequence: 0,
-        };
         let arm = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
             param1: 1.0,
             command: MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
@@ -1106,20 +1239,11 @@ mod tests {
             target_component: 1,
             ..Default::default()
         });
-        m.receive(0, &codec::encode(&header, &arm), &mut v);
+        m.receive(0, &codec::encode(&GCS, &arm), &mut v);
         m.before_step(&mut v);
         v.step();
         m.after_step(&v);
-        let out: Vec<MavMessage> = m
-            .take_outgoing()
-            .iter()
-            .filter_map(|o| {
-                mavlink::MavlinkReader::new(&o.bytes[..])
-                    .read_any_message::<MavMessage>()
-                    .ok()
-                    .map(|x| x.1)
-            })
-            .collect();
+        let out = outgoing_messages(&mut m);
         let ack = out.iter().find_map(|x| match x {
             MavMessage::COMMAND_ACK(a) => Some(a.clone()),
             _ => None,

@@ -6,9 +6,12 @@ import time
 import pytest
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
 from mavsdk.asyncio.plugins.action import ActionAsync
+from mavsdk.asyncio.plugins.failure import FailureAsync
 from mavsdk.asyncio.plugins.mission import MissionAsync
 from mavsdk.asyncio.plugins.offboard import OffboardAsync
+from mavsdk.asyncio.plugins.param import ParamAsync
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
+from mavsdk.plugins.failure import FailureError, FailureType, FailureUnit
 from mavsdk.plugins.mission import MissionItem, MissionPlan
 from mavsdk.plugins.offboard import PositionNedYaw
 
@@ -139,3 +142,54 @@ def test_mavsdk_offboard_square_tracks_positions(sitl_factory, listener_factory)
     assert abs(final.relative_altitude_m) < 0.1, "landed: %s" % final
     e = gcs.energy
     assert len(e) > 5 and e[-1] > 1.0 and all(b >= a for a, b in zip(e, e[1:])), "energy grows: %s" % e[-3:]
+
+
+def test_mavsdk_failure_plugin_stops_motor_3_in_hover_and_the_vehicle_still_lands(sitl_factory, listener_factory):
+    sitl = sitl_factory(SPEED)
+    gcs = listener_factory(sitl.gcs_port)
+
+    async def fly():
+        mavsdk, system = await connect(sitl.api_port)
+        telemetry, action = TelemetryAsync(system), ActionAsync(system)
+        failure, param = FailureAsync(system), ParamAsync(system)
+        await wait_health(telemetry)
+        try:  # MAVSDK reads SYS_FAILURE_EN (0) and refuses locally; the vehicle would DENY
+            await failure.inject(FailureUnit.SYSTEM_MOTOR, FailureType.OFF, 3)
+            refused = None
+        except FailureError as e:
+            refused = e.result
+        await param.set_param_int("SYS_FAILURE_EN", 1)
+        # the plugin reads SYS_FAILURE_EN when it is created, so make a new one
+        failure.destroy()
+        failure = FailureAsync(system)
+        await action.set_takeoff_altitude(3.0)
+        await action.arm()
+        await action.takeoff()
+
+        async def hovering():
+            async for p in telemetry.subscribe_position():
+                if abs(p.relative_altitude_m - 3.0) < 0.05:
+                    return
+        await asyncio.wait_for(hovering(), 30)
+        await asyncio.sleep(4.0 / SPEED)  # settle in HOLD
+        before = await first(telemetry.subscribe_position_velocity_ned())
+        await failure.inject(FailureUnit.SYSTEM_MOTOR, FailureType.OFF, 3)
+        t0, drift = time.time(), 0.0
+        while time.time() - t0 < 10.0 / SPEED:  # 10 s of sim on five rotors
+            pv = await first(telemetry.subscribe_position_velocity_ned())
+            drift = max(drift, math.dist((pv.position.north_m, pv.position.east_m, pv.position.down_m),
+                                         (before.position.north_m, before.position.east_m, before.position.down_m)))
+        rotor3 = gcs.latest["ACTUATOR_OUTPUT_STATUS"].actuator[2]
+        await action.land()
+        await wait_disarmed(telemetry, 60.0)
+        final = await first(telemetry.subscribe_position())
+        mavsdk.destroy()
+        return refused, drift, rotor3, final
+
+    refused, drift, rotor3, final = asyncio.run(fly())
+    print("five-rotor hover drift %.4f m" % drift)
+    assert refused is not None and refused.name == "DISABLED", refused
+    assert any(t == "Fault: rotor 3 failed" for t in gcs.texts), gcs.texts
+    assert rotor3 == 0.0, "rotor 3 stopped: %s rad/s" % rotor3
+    assert drift < 0.05, "held the hover on five rotors within 5 cm: %.3f m" % drift
+    assert abs(final.relative_altitude_m) < 0.1, "landed: %s" % final

@@ -60,7 +60,10 @@ fuzz_target!(|data: &[u8]| {
         rest = tail;
         match op % 3 {
             0 | 1 => {
-                let len = rest.first().map_or(0, |&n| n as usize).min(rest.len().saturating_sub(1));
+                let len = rest
+                    .first()
+                    .map_or(0, |&n| n as usize)
+                    .min(rest.len().saturating_sub(1));
                 let bytes = rest.get(1..1 + len).unwrap_or(&[]);
                 rest = &rest[(1 + len).min(rest.len())..];
                 if op % 3 == 0 {

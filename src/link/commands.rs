@@ -64,12 +64,15 @@ impl Injection {
         };
         (0..N)
             .filter(|i| mask & (1 << i) != 0)
-            .map(|rotor| match stuck {
-                true => Fault::TiltStuck {
-                    rotor,
-                    angle_rad: None,
-                },
-                false => Fault::RotorFailure { rotor },
+            .map(|rotor| {
+                if stuck {
+                    Fault::TiltStuck {
+                        rotor,
+                        angle_rad: None,
+                    }
+                } else {
+                    Fault::RotorFailure { rotor }
+                }
             })
             .collect()
     }

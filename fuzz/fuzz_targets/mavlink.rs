@@ -1,10 +1,10 @@
 //! The MAVLink receive path (frame parse -> dispatch -> param, mission and command state
 //! machines) on arbitrary bytes, read as a sequence of operations so that most input gets past
-//! the CRC:
+//! the CRC (the op is the first byte modulo 3; `tools/fuzz-seeds.sh` writes examples):
 //!
 //! * `0, link, len, bytes..`: a raw datagram (noise, truncated or signed frames, MAVLink 1);
 //! * `1, id, len, payload..`: a CRC-valid frame addressed to the vehicle, the message id picked
-//!   from the ids it handles ([`codec::frame_addressed_to`]);
+//!   from the ids it handles, index `id` ([`codec::frame_addressed_to`]);
 //! * `2, k`: step 1 + 8 k ticks, so that retries and timeouts fire (mission upload, offboard,
 //!   auto-disarm).
 //!

@@ -8,7 +8,7 @@ use mavlink::dialects::common::*;
 use super::battery::Battery;
 use super::battery_failsafe::{self, BatteryFailsafe};
 use super::codec::{self, Inbound, RawCommand};
-use super::commands::{self, CommandContext, Request};
+use super::commands::{self, CommandContext, Injection, Request};
 use super::convert::GeoFrame;
 use super::identity::{self, RequestedMode};
 use super::mission_items::{self, ItemContext};
@@ -22,7 +22,7 @@ use crate::autopilot::{Autopilot, Event, FlightMode, MissionState, Refusal};
 use crate::config::link::BatteryConfig;
 use crate::config::{Config, ControllerConfig};
 use crate::control::Pose;
-use crate::sim::fault::ScheduledFault;
+use crate::sim::fault::{Fault, ScheduledFault};
 use crate::sim::{Phase, SimVehicle};
 use crate::time::SimTime;
 
@@ -102,6 +102,12 @@ fn mav_result(r: &Result<(), Refusal>) -> MavResult {
 }
 
 impl MavVehicle {
+    /// The message ids [`MavVehicle::receive`] acts on (besides replies it ignores): with
+    /// [`codec::frame_addressed_to`], what property tests and the fuzz target feed it.
+    pub const HANDLED_MESSAGE_IDS: [u32; 23] = [
+        0, 4, 11, 20, 21, 23, 39, 40, 41, 43, 44, 45, 47, 51, 73, 75, 76, 82, 84, 86, 110, 111, 256,
+    ];
+
     /// `links` = number of UDP links (stream tables), from `config.link.endpoints`.
     pub fn new(config: &Config, vehicle: &SimVehicle, unix_epoch_at_start_us: u64) -> MavVehicle {
         let lc = &config.link;
@@ -194,6 +200,12 @@ impl MavVehicle {
     pub fn schedule_faults(&mut self, faults: &[ScheduledFault]) {
         self.faults.extend_from_slice(faults);
         self.faults.sort_by_key(|f| std::cmp::Reverse(f.at));
+    }
+
+    /// An actuator fault, now (`--fault` at its time, MAV_CMD_INJECT_FAILURE), announced to all.
+    fn strike(&mut self, fault: Fault, vehicle: &mut SimVehicle) {
+        vehicle.inject_fault(fault);
+        self.critical_all(&format!("Fault: {fault}"));
     }
 
     /// Frames produced since the last call.
@@ -692,6 +704,23 @@ impl MavVehicle {
                 self.text_all(true, "Flight termination: motors off");
                 self.autopilot.disarm(true, vehicle)
             }
+            // PX4 order: disabled refuses everything, then the simulator's support is checked.
+            Request::InjectFailure(_) if self.params.get("SYS_FAILURE_EN") != 1.0 => Err(
+                Refusal::Denied("Failure injection disabled (SYS_FAILURE_EN = 0)"),
+            ),
+            Request::InjectFailure(Injection::Unsupported) => {
+                return MavResult::MAV_RESULT_UNSUPPORTED;
+            }
+            Request::InjectFailure(Injection::NoSuchInstance) => {
+                self.bad.bad_commands += 1;
+                Err(Refusal::Denied("Failure injection: no such instance"))
+            }
+            Request::InjectFailure(i) => {
+                for f in i.faults() {
+                    self.strike(f, vehicle);
+                }
+                Ok(())
+            }
             Request::Reboot | Request::Unsupported => return MavResult::MAV_RESULT_UNSUPPORTED,
             Request::Invalid(reason) => {
                 self.bad.bad_commands += 1;
@@ -726,8 +755,7 @@ impl MavVehicle {
     /// Before `vehicle.step()`: the autopilot sets the reference.
     pub fn before_step(&mut self, vehicle: &mut SimVehicle) {
         while let Some(f) = self.faults.pop_if(|f| f.at <= vehicle.time()) {
-            vehicle.inject_fault(f.fault);
-            self.critical_all(&format!("Fault: {}", f.fault));
+            self.strike(f.fault, vehicle);
         }
         self.check_battery(vehicle);
         self.check_gcs_link(vehicle);
@@ -1014,11 +1042,6 @@ mod tests {
     use mavlink::Message;
     use proptest::prelude::*;
 
-    /// Message ids the vehicle handles, so that random payloads reach every handler.
-    const HANDLED: [u32; 20] = [
-        0, 11, 20, 21, 23, 39, 40, 41, 43, 44, 45, 47, 51, 73, 75, 76, 82, 84, 86, 111,
-    ];
-
     /// Steps sim and link until `until_s`; returns the CRITICAL STATUSTEXTs with their times.
     fn run_collecting_critical(
         v: &mut SimVehicle,
@@ -1166,33 +1189,26 @@ mod tests {
         }
     }
 
+    #[test]
+    fn the_handled_ids_are_dialect_messages() {
+        for id in MavVehicle::HANDLED_MESSAGE_IDS {
+            assert!(MavMessage::default_message_from_id(id).is_some(), "{id}");
+        }
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(300))]
 
         /// CRC-valid frames with arbitrary payloads (NaN, huge values, bad enums) addressed to us,
         /// and raw noise, never panic; the vehicle keeps stepping.
         #[test]
-        fn arbitrary_frames_never_panic(frames in prop::collection::vec((0usize..HANDLED.len(), prop::collection::vec(any::<u8>(), 0..60)), 1..20),
+        fn arbitrary_frames_never_panic(frames in prop::collection::vec((0usize..MavVehicle::HANDLED_MESSAGE_IDS.len(), prop::collection::vec(any::<u8>(), 0..60)), 1..20),
                                         noise in prop::collection::vec(any::<u8>(), 0..300)) {
             let (mut v, mut m) = vehicle();
             let header = MavHeader { system_id: 255, component_id: 190, sequence: 0 };
-            for (k, mut payload) in frames {
-                let id = HANDLED[k];
-                // Address the frames to us, so that they reach the handlers.
-                let bytes = if id == 75 || id == 76 {
-                    payload.resize(33, 0);
-                    payload[30] = 1;
-                    payload[31] = 1;
-                    codec::frame_v2(&header, id, MavMessage::extra_crc(id), &payload)
-                } else {
-                    match MavMessage::parse(mavlink::MavlinkVersion::V2, id, &payload) {
-                        Ok(mut msg) => {
-                            if let Some(t) = msg.target_system_id_mut() { *t = 1; }
-                            codec::encode(&header, &msg)
-                        }
-                        Err(_) => codec::frame_v2(&header, id, MavMessage::extra_crc(id), &payload),
-                    }
-                };
+            for (k, payload) in frames {
+                let id = MavVehicle::HANDLED_MESSAGE_IDS[k];
+                let bytes = codec::frame_addressed_to(&header, id, &payload, 1);
                 m.receive(0, &bytes, &mut v);
                 m.before_step(&mut v);
                 v.step();
@@ -1208,14 +1224,125 @@ mod tests {
         }
     }
 
+    /// What went out on link 0 (texts and events go to every link).
+    fn outgoing_messages(m: &mut MavVehicle) -> Vec<MavMessage> {
+        m.take_outgoing()
+            .iter()
+            .filter(|o| o.link == 0)
+            .filter_map(|o| {
+                mavlink::MavlinkReader::new(&o.bytes[..])
+                    .read_any_message::<MavMessage>()
+                    .ok()
+                    .map(|x| x.1)
+            })
+            .collect()
+    }
+
+    const GCS: MavHeader = MavHeader {
+        system_id: 255,
+        component_id: 190,
+        sequence: 0,
+    };
+
+    /// Sends MAV_CMD_INJECT_FAILURE, steps once; the ACK result and the CRITICAL texts.
+    fn inject(
+        m: &mut MavVehicle,
+        v: &mut SimVehicle,
+        unit: f32,
+        kind: f32,
+        instance: f32,
+    ) -> (MavResult, Vec<String>) {
+        let cmd = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            param1: unit,
+            param2: kind,
+            param3: instance,
+            command: MavCmd::MAV_CMD_INJECT_FAILURE,
+            target_system: 1,
+            target_component: 1,
+            ..Default::default()
+        });
+        m.receive(0, &codec::encode(&GCS, &cmd), v);
+        let out = outgoing_messages(m);
+        let result = out.iter().find_map(|x| match x {
+            MavMessage::COMMAND_ACK(a) => Some(a.result),
+            _ => None,
+        });
+        let texts = out
+            .iter()
+            .filter_map(|x| match x {
+                MavMessage::STATUSTEXT(t) if t.severity == MavSeverity::MAV_SEVERITY_CRITICAL => {
+                    Some(t.text.to_str().unwrap_or("").to_string())
+                }
+                _ => None,
+            })
+            .collect();
+        (result.expect("an ACK"), texts)
+    }
+
+    #[test]
+    fn inject_failure_needs_sys_failure_en_and_maps_onto_the_sim_faults() {
+        use MavResult::*;
+        let (mut v, mut m) = vehicle();
+        let (motor, servo, off, stuck) = (101.0, 102.0, 1.0, 2.0);
+        // GIVEN SYS_FAILURE_EN = 0 (default): refused, nothing breaks.
+        assert_eq!(inject(&mut m, &mut v, motor, off, 3.0).0, MAV_RESULT_DENIED);
+        assert!(!v.plant().health.rotor_failed.iter().any(|&f| f));
+        // WHEN it is set to 1 by PARAM_SET (INT32, bytewise as PX4)
+        let set = MavMessage::PARAM_SET(PARAM_SET_DATA {
+            param_value: f32::from_bits(1),
+            target_system: 1,
+            target_component: 1,
+            param_id: "SYS_FAILURE_EN".into(),
+            param_type: MavParamType::MAV_PARAM_TYPE_INT32,
+        });
+        m.receive(0, &codec::encode(&GCS, &set), &mut v);
+        assert_eq!(m.params().get("SYS_FAILURE_EN"), 1.0);
+        // THEN motor 3 OFF stops rotor 3 only, through the --fault path (same STATUSTEXT).
+        let (r, texts) = inject(&mut m, &mut v, motor, off, 3.0);
+        assert_eq!(
+            (r, texts),
+            (MAV_RESULT_ACCEPTED, vec!["Fault: rotor 3 failed".into()])
+        );
+        let failed = v.plant().health.rotor_failed;
+        assert_eq!(failed, [false, false, true, false, false, false]);
+        // servo 2 STUCK freezes tilt 2 where it is
+        let (r, texts) = inject(&mut m, &mut v, servo, stuck, 2.0);
+        assert_eq!(
+            (r, texts),
+            (MAV_RESULT_ACCEPTED, vec!["Fault: tilt 2 stuck".into()])
+        );
+        assert!(v.plant().health.tilt_stuck[1] && !v.plant().health.tilt_stuck[0]);
+        // units and types the sim has no fault for; instances that do not exist
+        for (unit, kind) in [
+            (motor, stuck),
+            (servo, off),
+            (motor, 0.0),
+            (0.0, off),
+            (100.0, off),
+        ] {
+            assert_eq!(
+                inject(&mut m, &mut v, unit, kind, 1.0).0,
+                MAV_RESULT_UNSUPPORTED
+            );
+        }
+        let bad_before = m.bad_input().bad_commands;
+        for instance in [7.0, -1.0, 2.5, f32::INFINITY] {
+            assert_eq!(
+                inject(&mut m, &mut v, motor, off, instance).0,
+                MAV_RESULT_DENIED
+            );
+        }
+        assert_eq!(m.bad_input().bad_commands, bad_before + 4);
+        assert_eq!(v.plant().health.rotor_failed, failed);
+        // instance 0 = all
+        let (r, texts) = inject(&mut m, &mut v, servo, stuck, 0.0);
+        assert_eq!((r, texts.len()), (MAV_RESULT_ACCEPTED, 6));
+        assert!(v.plant().health.tilt_stuck.iter().all(|&s| s));
+    }
+
     #[test]
     fn an_arm_command_is_acked_to_the_sender_and_the_heartbeat_follows() {
         let (mut v, mut m) = vehicle();
-        let header = MavHeader {
-            system_id: 255,
-            component_id: 190,
-            sequence: 0,
-        };
         let arm = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
             param1: 1.0,
             command: MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
@@ -1223,20 +1350,11 @@ mod tests {
             target_component: 1,
             ..Default::default()
         });
-        m.receive(0, &codec::encode(&header, &arm), &mut v);
+        m.receive(0, &codec::encode(&GCS, &arm), &mut v);
         m.before_step(&mut v);
         v.step();
         m.after_step(&v);
-        let out: Vec<MavMessage> = m
-            .take_outgoing()
-            .iter()
-            .filter_map(|o| {
-                mavlink::MavlinkReader::new(&o.bytes[..])
-                    .read_any_message::<MavMessage>()
-                    .ok()
-                    .map(|x| x.1)
-            })
-            .collect();
+        let out = outgoing_messages(&mut m);
         let ack = out.iter().find_map(|x| match x {
             MavMessage::COMMAND_ACK(a) => Some(a.clone()),
             _ => None,

@@ -343,6 +343,9 @@ impl Autopilot {
     pub fn prearm_failure(&self, vehicle: &SimVehicle) -> Option<&'static str> {
         match vehicle.phase() {
             Phase::Fault => Some("Arming denied: simulation fault"),
+            _ if vehicle.hover_margin() < 1.0 => {
+                Some("Arming denied: the rotors left cannot hover")
+            }
             _ if !vehicle.telemetry().landed => Some("Arming denied: not on the ground"),
             _ if matches!(self.mode, FlightMode::Land | FlightMode::ReturnToLaunch) => {
                 Some("Arming denied: switch to HOLD first")

@@ -89,6 +89,8 @@ pub struct MavVehicle {
     /// Sim time of the last GCS HEARTBEAT (None: none yet), and whether its loss was acted on.
     gcs_heartbeat_at: Option<SimTime>,
     gcs_loss_handled: bool,
+    /// Whether "Cannot hover" went out (faults only accumulate, so once is enough).
+    hover_loss_reported: bool,
     /// Per link: the next PARAM_VALUE index of a list transfer in progress.
     param_list: Vec<Option<usize>>,
 }
@@ -163,6 +165,7 @@ impl MavVehicle {
             gcs_heartbeat_at: None,
             gcs_loss_handled: false,
             param_list: vec![None; lc.endpoints.len()],
+            hover_loss_reported: false,
             params,
         }
     }
@@ -203,9 +206,27 @@ impl MavVehicle {
     }
 
     /// An actuator fault, now (`--fault` at its time, MAV_CMD_INJECT_FAILURE), announced to all.
+    /// If the rotors left cannot hover ([`SimVehicle::hover_margin`] < 1), that is said once and
+    /// a flying vehicle is put into LAND: it comes down either way, LAND says so to the GCS and
+    /// disarms on touchdown.
     fn strike(&mut self, fault: Fault, vehicle: &mut SimVehicle) {
         vehicle.inject_fault(fault);
         self.critical_all(&format!("Fault: {fault}"));
+        let margin = vehicle.hover_margin();
+        if margin >= 1.0 || self.hover_loss_reported {
+            return;
+        }
+        self.hover_loss_reported = true;
+        let flying = vehicle.is_armed() && !vehicle.telemetry().landed;
+        // STATUSTEXT holds 50 characters.
+        self.critical_all(&format!(
+            "Cannot hover (thrust {:.0}% of weight){}",
+            margin * 100.0,
+            if flying { ": landing" } else { "" }
+        ));
+        if flying && let Err(e) = self.autopilot.land(None, None, vehicle) {
+            tracing::warn!(reason = e.reason(), "LAND after losing hover refused");
+        }
     }
 
     /// Frames produced since the last call.
@@ -1079,6 +1100,49 @@ mod tests {
         assert!((after[0].0 - 0.2).abs() < 0.01, "{after:?}");
         assert!(v.plant().health.rotor_failed[2]);
         assert!(!v.plant().health.rotor_failed[1]);
+    }
+
+    #[test]
+    fn losing_hover_to_a_second_rotor_is_announced_once_and_lands() {
+        let c = default_config().unwrap();
+        let hold = Pose::level(crate::model::Vec3::new(0.0, 0.0, 5.0), 0.0);
+        let mut v = SimVehicle::hovering(&c, hold).unwrap();
+        let mut m = MavVehicle::new(&c, &v, 0);
+        assert!(v.is_armed());
+        // Rotor 3 alone: 4 of 6 full thrusts balanced = 165 % of the weight, flies on.
+        m.schedule_faults(&["rotor3@t=0.1s".parse().unwrap()]);
+        let texts = run_collecting_critical(&mut v, &mut m, 0.5);
+        assert_eq!(texts.len(), 1, "{texts:?}");
+        // Rotor 4 next to it: only rotors 2 and 5 balance, 2 x 8.1 N = 83 % of 19.62 N.
+        m.schedule_faults(&[
+            "rotor4@t=0.6s".parse().unwrap(),
+            "tilt1@t=0.7s".parse().unwrap(),
+        ]);
+        let texts: Vec<String> = run_collecting_critical(&mut v, &mut m, 1.0)
+            .into_iter()
+            .map(|t| t.1)
+            .collect();
+        assert_eq!(
+            texts,
+            vec![
+                "Fault: rotor 4 failed".to_string(),
+                "Cannot hover (thrust 83% of weight): landing".to_string(),
+                "Fault: tilt 1 stuck".to_string(),
+            ]
+        );
+        assert_eq!(m.autopilot().mode(), FlightMode::Land);
+
+        // On the ground, the same vehicle cannot be armed.
+        let (mut v, mut m) = vehicle();
+        for rotor in [2, 3] {
+            v.inject_fault(Fault::RotorFailure { rotor });
+        }
+        assert_eq!(
+            m.autopilot.arm(false, &mut v),
+            Err(Refusal::Denied(
+                "Arming denied: the rotors left cannot hover"
+            ))
+        );
     }
 
     #[test]

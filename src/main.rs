@@ -304,24 +304,15 @@ fn run_sitl(
             s.bad_input
         );
     } else if !stats.is_empty() {
-        let min_speed = stats
-            .iter()
-            .map(|s| s.speed())
-            .fold(f64::INFINITY, f64::min);
-        let max_lag = stats.iter().map(|s| s.max_lag_s).fold(0.0, f64::max);
-        let out_rate: f64 = stats
-            .iter()
-            .map(|s| s.datagrams_out as f64 / s.wall_time_s.max(1e-9))
-            .sum::<f64>()
-            / stats.len() as f64;
-        let dropped: u64 = stats.iter().map(|s| s.dropped_in + s.dropped_out).sum();
+        let sw = tiltsim::link::SwarmStats::of(&stats);
         eprintln!(
-            "{} vehicles, {:.1} s wall: slowest {:.3}x real time, max lag {:.1} ms; {:.0} frames/s out per vehicle; {dropped} datagrams dropped",
-            stats.len(),
+            "{} vehicles, {:.1} s wall: slowest {:.3}x real time, max lag {:.1} ms; {:.0} frames/s out per vehicle; {} datagrams dropped",
+            sw.vehicles,
             stats[0].wall_time_s,
-            min_speed,
-            max_lag * 1e3,
-            out_rate
+            sw.slowest_speed,
+            sw.max_lag_s * 1e3,
+            sw.frames_out_per_s,
+            sw.dropped
         );
     }
     if let Some(dir) = out_dir {

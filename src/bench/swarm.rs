@@ -15,7 +15,7 @@ use serde::Serialize;
 use crate::config::Config;
 use crate::link::streams::Stream;
 use crate::link::telemetry::frames_per_period;
-use crate::link::{Sitl, SitlOptions};
+use crate::link::{Sitl, SitlOptions, SwarmStats};
 
 /// The counting window starts this long after the swarm and ends this long before its end, s.
 const WINDOW_MARGIN_S: f64 = 1.5;
@@ -223,25 +223,22 @@ pub fn run_swarm_bench(
         .unwrap_or((0.0, String::new()));
     let max_ratio = ratios.iter().map(|r| r.0).fold(0.0, f64::max);
     let received: u64 = counts.iter().flat_map(|c| c.values()).sum();
-    let slowest_speed = stats
-        .iter()
-        .map(|s| s.speed())
-        .fold(f64::INFINITY, f64::min);
-    let max_lag_s = stats.iter().map(|s| s.max_lag_s).fold(0.0, f64::max);
-    let busy = stats.iter().map(|s| s.busy_fraction).sum::<f64>() / stats.len().max(1) as f64;
+    let sw = SwarmStats::of(&stats);
     Ok(SwarmBench {
         vehicles: count,
         seconds,
-        slowest_speed,
-        max_lag_ms: max_lag_s * 1e3,
-        sim_busy_fraction: busy,
+        slowest_speed: sw.slowest_speed,
+        max_lag_ms: sw.max_lag_s * 1e3,
+        sim_busy_fraction: sw.busy_fraction,
         process_cpu_cores,
         frames_per_s_received: received as f64 / window,
-        frames_dropped: stats.iter().map(|s| s.dropped_in + s.dropped_out).sum(),
+        frames_dropped: sw.dropped,
         min_rate_ratio: min.0,
         max_rate_ratio: max_ratio,
         worst_stream: min.1,
-        real_time: stats.len() == count && slowest_speed >= MIN_SPEED && max_lag_s <= MAX_LAG_S,
+        real_time: sw.vehicles == count
+            && sw.slowest_speed >= MIN_SPEED
+            && sw.max_lag_s <= MAX_LAG_S,
         full_telemetry: !ratios.is_empty()
             && min.0 >= 1.0 - RATE_TOLERANCE
             && max_ratio <= 1.0 + RATE_TOLERANCE,

@@ -30,5 +30,5 @@ pub mod tlog;
 pub mod transport;
 pub mod vehicle;
 
-pub use sitl::{RunStats, Sitl, SitlError, SitlOptions};
+pub use sitl::{RunStats, Sitl, SitlError, SitlOptions, SwarmStats};
 pub use vehicle::{MavVehicle, Outgoing};

@@ -126,6 +126,44 @@ impl RunStats {
     }
 }
 
+/// The swarm's figures from its vehicles' [`RunStats`] (what `tiltsim swarm` prints and the
+/// swarm bench judges).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SwarmStats {
+    pub vehicles: usize,
+    /// Speed of the slowest vehicle.
+    pub slowest_speed: f64,
+    /// Largest lag of any sim thread, s.
+    pub max_lag_s: f64,
+    /// Mean busy fraction of the sim threads, weighted by vehicles.
+    pub busy_fraction: f64,
+    /// Frames sent per vehicle and wall second, mean.
+    pub frames_out_per_s: f64,
+    /// Datagrams dropped between threads (queues full), in and out, all vehicles.
+    pub dropped: u64,
+}
+
+impl SwarmStats {
+    pub fn of(stats: &[RunStats]) -> SwarmStats {
+        let n = stats.len().max(1) as f64;
+        SwarmStats {
+            vehicles: stats.len(),
+            slowest_speed: stats
+                .iter()
+                .map(RunStats::speed)
+                .fold(f64::INFINITY, f64::min),
+            max_lag_s: stats.iter().map(|s| s.max_lag_s).fold(0.0, f64::max),
+            busy_fraction: stats.iter().map(|s| s.busy_fraction).sum::<f64>() / n,
+            frames_out_per_s: stats
+                .iter()
+                .map(|s| s.datagrams_out as f64 / s.wall_time_s.max(1e-9))
+                .sum::<f64>()
+                / n,
+            dropped: stats.iter().map(|s| s.dropped_in + s.dropped_out).sum(),
+        }
+    }
+}
+
 /// A running SITL: one vehicle ([`Sitl::start`]) or several ([`Sitl::start_swarm`]).
 pub struct Sitl {
     /// Per vehicle, the local address of each link (the ports a client sends to), in config order.
@@ -573,4 +611,45 @@ fn run_sim_thread(
         );
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(sim_s: f64, lag_s: f64, out: u64, dropped: (u64, u64)) -> RunStats {
+        RunStats {
+            sim_time_s: sim_s,
+            wall_time_s: 10.0,
+            busy_fraction: 0.1,
+            max_lag_s: lag_s,
+            bad_input: BadInput::default(),
+            datagrams_in: 0,
+            datagrams_out: out,
+            dropped_in: dropped.0,
+            rate_limited: 0,
+            dropped_out: dropped.1,
+        }
+    }
+
+    #[test]
+    fn a_swarm_is_as_slow_as_its_slowest_vehicle() {
+        let s = SwarmStats::of(&[run(10.0, 0.002, 4000, (1, 0)), run(9.9, 0.03, 5000, (0, 2))]);
+        assert_eq!(s.vehicles, 2);
+        assert!((s.slowest_speed - 0.99).abs() < 1e-12);
+        assert_eq!((s.max_lag_s, s.dropped), (0.03, 3));
+        assert!((s.frames_out_per_s - 450.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_swarm_member_is_its_instance_on_the_grid() {
+        let base = crate::config::default_config().unwrap();
+        let c = swarm_member(&base, 5, 9);
+        assert_eq!(c.link.system_id, 6);
+        assert_eq!(c.link.endpoints[1].local_port, 14585);
+        assert_eq!(c.link.endpoints[1].remote.port(), 14545);
+        // 3 columns: vehicle 5 is column 2 of row 1.
+        assert_eq!(c.link.start_xy_m, [4.0, 2.0]);
+        assert_eq!(swarm_member(&base, 0, 1), base);
+    }
 }

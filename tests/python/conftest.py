@@ -6,6 +6,7 @@ SITL with its own ports, so tests never collide with each other or with a runnin
 import os
 import socket
 import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -151,6 +152,48 @@ def listener_factory():
     yield make
     for l in made:
         l.close()
+
+
+class MavProxy:
+    """MAVProxy 1.8.x headless on a link, driven through stdin (it reads stdin only without
+    --non-interactive); its output lines are collected for `said`."""
+
+    def __init__(self, tmp: Path, master_port: int, modules: str, extra_args=()):
+        mavproxy = Path(sys.executable).parent / "mavproxy.py"
+        self.proc = subprocess.Popen(
+            [sys.executable, str(mavproxy), "--master=udpin:127.0.0.1:%d" % master_port,
+             "--no-state", "--default-modules=" + modules, "--state-basedir=%s" % tmp, *extra_args],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=tmp)
+        self.lines = []
+        threading.Thread(target=lambda: [self.lines.append(l) for l in self.proc.stdout], daemon=True).start()
+
+    def said(self, text):
+        return any(text in l for l in self.lines)
+
+    def cmd(self, c):
+        self.proc.stdin.write(c + "\n")
+        self.proc.stdin.flush()
+
+    def stop(self):
+        self.proc.terminate()
+        try:
+            self.proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+
+
+@pytest.fixture
+def mavproxy_factory(tmp_path):
+    started = []
+
+    def start(master_port, modules, extra_args=()):
+        m = MavProxy(tmp_path, master_port, modules, extra_args)
+        started.append(m)
+        return m
+
+    yield start
+    for m in started:
+        m.stop()
 
 
 def wait_until(pred, timeout_s, what):

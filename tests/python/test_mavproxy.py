@@ -1,36 +1,17 @@
 """MAVProxy headless on the GCS link: fetch the parameters, set one, arm, take off and land.
 Commands go in on stdin; MAVProxy 1.8.75 only reads stdin without --non-interactive.
 MAVProxy forwards the vehicle's traffic to a pymavlink listener (--out), which checks the outcome."""
-import subprocess
-import sys
-import threading
-import time
-from pathlib import Path
-
 from conftest import free_port, wait_until
 
 SPEED = 5.0
 
 
-def test_mavproxy_loads_params_arms_and_takes_off(sitl_factory, listener_factory, tmp_path):
+def test_mavproxy_loads_params_arms_and_takes_off(sitl_factory, listener_factory, mavproxy_factory):
     sitl = sitl_factory(SPEED)
     out_port = free_port()
     watch = listener_factory(out_port)
-    mavproxy = Path(sys.executable).parent / "mavproxy.py"
-    proc = subprocess.Popen(
-        [sys.executable, str(mavproxy), "--master=udpin:127.0.0.1:%d" % sitl.gcs_port, "--out=udp:127.0.0.1:%d" % out_port,
-         "--no-state", "--default-modules=link,param,mode,arm,cmdlong,wp",
-         "--state-basedir=%s" % tmp_path],
-        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=tmp_path)
-    lines = []
-    threading.Thread(target=lambda: [lines.append(l) for l in proc.stdout], daemon=True).start()
-
-    def said(text):
-        return any(text in l for l in lines)
-
-    def cmd(c):
-        proc.stdin.write(c + "\n")
-        proc.stdin.flush()
+    mp = mavproxy_factory(sitl.gcs_port, "link,param,mode,arm,cmdlong,wp", ["--out=udp:127.0.0.1:%d" % out_port])
+    said, cmd = mp.said, mp.cmd
 
     try:
         wait_until(lambda: said("online system 1"), 30, "MAVProxy to see the vehicle")
@@ -51,14 +32,8 @@ def test_mavproxy_loads_params_arms_and_takes_off(sitl_factory, listener_factory
         assert watch.latest["EXTENDED_SYS_STATE"].landed_state == 1, "ON_GROUND"
         e = watch.energy
         assert e and e[-1] > 1.0 and all(b >= a for a, b in zip(e, e[1:])), "energy grows: %s" % e[-3:]
-        received = [l for l in lines if "Received" in l and "parameters" in l]
-        assert received, lines[-20:]
+        received = [l for l in mp.lines if "Received" in l and "parameters" in l]
+        assert received, mp.lines[-20:]
     except AssertionError:
-        print("".join(lines[-40:]))
+        print("".join(mp.lines[-40:]))
         raise
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()

@@ -5,11 +5,7 @@ the signing check like any unsigned frame (it never reaches the handler, which t
 refuse anyway: allow_setup_signing = false). Before the setup MAVProxy's arm is refused, after it
 the signed arm is accepted. The observer is pymavlink on the API link, verifying with the key."""
 import hashlib
-import subprocess
-import sys
-import threading
 import time
-from pathlib import Path
 
 from conftest import wait_until
 
@@ -17,26 +13,14 @@ PASSPHRASE = "tiltsim-mavproxy"
 ARM_ACK = "Got COMMAND_ACK: COMPONENT_ARM_DISARM"
 
 
-def test_mavproxy_signing_setup_then_signed_arm_works(sitl_factory, listener_factory, tmp_path):
+def test_mavproxy_signing_setup_then_signed_arm_works(sitl_factory, listener_factory, mavproxy_factory, tmp_path):
     key_file = tmp_path / "signing.key"
     key_file.write_text(PASSPHRASE + "\n")
     sitl = sitl_factory(5.0, extra_args=["--signing-key", str(key_file)])
     watch = listener_factory(sitl.api_port)
     watch.conn.setup_signing(hashlib.sha256(PASSPHRASE.encode()).digest(), sign_outgoing=False)
-    mavproxy = Path(sys.executable).parent / "mavproxy.py"
-    proc = subprocess.Popen(
-        [sys.executable, str(mavproxy), "--master=udpin:127.0.0.1:%d" % sitl.gcs_port,
-         "--no-state", "--default-modules=link,arm,cmdlong,signing", "--state-basedir=%s" % tmp_path],
-        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=tmp_path)
-    lines = []
-    threading.Thread(target=lambda: [lines.append(l) for l in proc.stdout], daemon=True).start()
-
-    def said(text):
-        return any(text in l for l in lines)
-
-    def cmd(c):
-        proc.stdin.write(c + "\n")
-        proc.stdin.flush()
+    mp = mavproxy_factory(sitl.gcs_port, "link,arm,cmdlong,signing")
+    said, cmd = mp.said, mp.cmd
 
     def armed():
         hb = watch.latest.get("HEARTBEAT")
@@ -62,12 +46,6 @@ def test_mavproxy_signing_setup_then_signed_arm_works(sitl_factory, listener_fac
         s = watch.conn.mav.signing
         assert s.goodsig_count > 0 and s.badsig_count == 0, (s.goodsig_count, s.badsig_count)
     except AssertionError:
-        print("".join(lines[-40:]))
+        print("".join(mp.lines[-40:]))
         print(watch.texts[-10:])
         raise
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()

@@ -316,7 +316,12 @@ fn run_sitl(
         );
     }
     if let Some(dir) = out_dir {
-        eprintln!("flight logs and tlogs in {}", dir.display());
+        let what = if count > 1 {
+            "flight logs and tlogs (vehicle-i/)"
+        } else {
+            "flight log and tlog"
+        };
+        eprintln!("{what} in {}", dir.display());
     }
     Ok(())
 }

@@ -59,14 +59,12 @@ impl Peers {
 
     /// Where a frame goes now: every peer heard within [`PEER_TIMEOUT`], or the configured
     /// remote if there is none.
-    pub fn targets(&mut self, now: Instant) -> Vec<SocketAddr> {
+    /// Called once per frame sent, so it allocates nothing.
+    pub fn targets(&mut self, now: Instant) -> impl Iterator<Item = SocketAddr> + '_ {
         self.heard
             .retain(|p| now.saturating_duration_since(p.1) < PEER_TIMEOUT);
-        if self.heard.is_empty() {
-            vec![self.fallback]
-        } else {
-            self.heard.iter().map(|p| p.0).collect()
-        }
+        let fallback = self.heard.is_empty().then_some(self.fallback);
+        self.heard.iter().map(|p| p.0).chain(fallback)
     }
 }
 
@@ -143,17 +141,23 @@ mod tests {
     fn frames_go_to_the_remote_until_someone_speaks_then_to_every_recent_peer() {
         let t0 = Instant::now();
         let mut p = Peers::new(addr(14550));
-        assert_eq!(p.targets(t0), vec![addr(14550)]);
+        assert_eq!(p.targets(t0).collect::<Vec<_>>(), vec![addr(14550)]);
         assert!(p.heard(addr(1), t0));
         assert!(!p.heard(addr(1), t0));
         assert!(p.heard(addr(2), t0 + Duration::from_secs(5)));
         assert_eq!(
-            p.targets(t0 + Duration::from_secs(6)),
+            p.targets(t0 + Duration::from_secs(6)).collect::<Vec<_>>(),
             vec![addr(1), addr(2)]
         );
         // addr(1) silent for 10 s: dropped; addr(2) stays.
-        assert_eq!(p.targets(t0 + Duration::from_secs(11)), vec![addr(2)]);
-        assert_eq!(p.targets(t0 + Duration::from_secs(16)), vec![addr(14550)]);
+        assert_eq!(
+            p.targets(t0 + Duration::from_secs(11)).collect::<Vec<_>>(),
+            vec![addr(2)]
+        );
+        assert_eq!(
+            p.targets(t0 + Duration::from_secs(16)).collect::<Vec<_>>(),
+            vec![addr(14550)]
+        );
     }
 
     #[test]
@@ -165,7 +169,9 @@ mod tests {
         }
         p.heard(addr(100), t0 + Duration::from_millis(50));
         p.heard(addr(999), t0 + Duration::from_millis(60));
-        let t = p.targets(t0 + Duration::from_millis(70));
+        let t = p
+            .targets(t0 + Duration::from_millis(70))
+            .collect::<Vec<_>>();
         assert_eq!(t.len(), MAX_PEERS);
         assert!(t.contains(&addr(999)) && t.contains(&addr(100)));
         assert!(!t.contains(&addr(101)), "the least recently heard went");

@@ -484,7 +484,7 @@ pub fn id_str(id: &mavlink::types::CharArray<16>) -> String {
 #[allow(clippy::large_enum_variant)]
 pub enum ParamReply {
     /// To the asking link.
-    ToSender(Vec<MavMessage>),
+    ToSender(MavMessage),
     /// The whole list to the asking link, paced by the vehicle (a flood of requests must not
     /// turn into a flood of PARAM_VALUE).
     List,
@@ -504,7 +504,7 @@ pub fn handle(params: &mut Params, msg: &MavMessage, changed: &mut bool) -> Para
                 index_of(&id_str(&r.param_id))
             };
             match index.and_then(|i| params.value_message(i)) {
-                Some(m) => ParamReply::ToSender(vec![m]),
+                Some(m) => ParamReply::ToSender(m),
                 None => {
                     tracing::debug!(
                         name = id_str(&r.param_id),
@@ -599,7 +599,7 @@ mod tests {
         let ParamReply::ToSender(v) = handle(&mut p, &read, &mut false) else {
             panic!()
         };
-        let MavMessage::PARAM_VALUE(v) = &v[0] else {
+        let MavMessage::PARAM_VALUE(v) = &v else {
             panic!()
         };
         assert_eq!(v.param_value.to_bits(), 13);

@@ -367,11 +367,7 @@ impl MavVehicle {
             | MavMessage::PARAM_SET(_) => {
                 let mut changed = false;
                 match params::handle(&mut self.params, msg, &mut changed) {
-                    ParamReply::ToSender(ms) => {
-                        for m in ms {
-                            self.send(link, &m);
-                        }
-                    }
+                    ParamReply::ToSender(m) => self.send(link, &m),
                     ParamReply::ToAll(m, warning) => {
                         self.send_all(&m);
                         if let Some(w) = warning {

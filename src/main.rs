@@ -105,6 +105,12 @@ enum Command {
         /// The vehicle file ([vehicle] section, overlaid on the embedded thesis hexarotor).
         #[arg(long)]
         vehicle: PathBuf,
+        /// The world the logs were flown in (the simulator's [world] schema). The declared
+        /// model's proximity effect (lambda_i, eq. 5.1-5.10) is computed over it for logs without
+        /// lambda_i columns. Without it, a --config file with a [world] section gives the world;
+        /// with neither, lambda = 1.
+        #[arg(long)]
+        world: Option<PathBuf>,
         /// Output directory.
         #[arg(long, default_value = "out/identify")]
         out: PathBuf,
@@ -180,12 +186,28 @@ fn parse_setups(names: &[String]) -> Result<Vec<Setup>, String> {
         .collect()
 }
 
+/// The world of `identify`: `--world FILE`, else the world of the `--config` files that have a
+/// `[world]` section, else none.
+fn declared_world(
+    world: Option<&std::path::Path>,
+    config_files: &[PathBuf],
+) -> Result<Option<tiltsim::ident::DeclaredWorld>, config::ConfigError> {
+    use tiltsim::ident::DeclaredWorld;
+    if let Some(path) = world {
+        let w = config::read_world_file(path)?;
+        return Ok(Some(DeclaredWorld::new(&w, path.display().to_string())));
+    }
+    let files: Vec<&std::path::Path> = config_files.iter().map(|p| p.as_path()).collect();
+    Ok(config::world_of_files(&files)?.map(|(w, names)| DeclaredWorld::new(&w, names)))
+}
+
 /// `tiltsim identify`: the library does the work; this reads the inputs and, with --refly,
 /// flies the mission twice for the closed-loop comparison.
 fn identify(
     config: &Config,
     logs: &[PathBuf],
     vehicle: &std::path::Path,
+    world: Option<tiltsim::ident::DeclaredWorld>,
     out: &std::path::Path,
     refly: Option<&str>,
     setup: &str,
@@ -195,7 +217,10 @@ fn identify(
         .iter()
         .map(|p| tiltsim::log::FlightLog::read(p))
         .collect::<Result<Vec<_>, _>>()?;
-    let opts = tiltsim::ident::IdentifyOptions::default();
+    let opts = tiltsim::ident::IdentifyOptions {
+        world,
+        ..Default::default()
+    };
     let mut result = tiltsim::ident::run(&logs, &vehicle, &opts, out)?;
     if let Some(name) = refly {
         let setup = parse_setups(&[setup.to_string()])?[0];
@@ -464,10 +489,14 @@ fn run(mut cli: Cli) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
         Command::Identify {
             logs,
             vehicle,
+            world,
             out,
             refly,
             setup,
-        } => identify(&config, &logs, &vehicle, &out, refly.as_deref(), &setup)?,
+        } => {
+            let world = declared_world(world.as_deref(), &cli.config)?;
+            identify(&config, &logs, &vehicle, world, &out, refly.as_deref(), &setup)?
+        }
         Command::Bench {
             json,
             seconds,

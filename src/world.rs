@@ -20,6 +20,16 @@ impl Surface {
     }
 }
 
+/// The proximity state of one rotor: the thesis thrust ratio and the hub height above the
+/// surface that dominates it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RotorProximity {
+    /// lambda_i of eq. 5.1 (1 out of reach).
+    pub lambda: f64,
+    /// Hub height above the surface below, m.
+    pub height_m: f64,
+}
+
 /// What lies below one rotor: the surface that dominates its proximity effect.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SurfaceBelow {
@@ -29,6 +39,26 @@ pub struct SurfaceBelow {
     pub coverage: f64,
     /// Index into [`World::surfaces`], or `None` for the ground plane.
     pub surface: Option<usize>,
+}
+
+impl SurfaceBelow {
+    /// (3.4, 5.2, 5.8) lambda of a rotor whose hub is at height `hub_z` (W) with its axis at
+    /// `cos_phi` = (R a_i)_z to the surface normal; sin(phi) follows since the axis is a unit
+    /// vector. The one place where a rotor's pose over a surface becomes lambda: the plant,
+    /// the controller's model and identification all call it.
+    pub fn proximity(&self, law: &ProximityLaw, hub_z: f64, cos_phi: f64) -> RotorProximity {
+        let h = hub_z - self.top_z;
+        let lambda = if h < law.cutoff_height_m {
+            let sin_phi = (1.0 - cos_phi * cos_phi).max(0.0).sqrt();
+            law.lambda(cos_phi, sin_phi, h, self.coverage)
+        } else {
+            1.0
+        };
+        RotorProximity {
+            lambda,
+            height_m: h,
+        }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -87,6 +117,17 @@ impl World {
         best
     }
 
+    /// The proximity state of a rotor with hub `hub_w` and unit axis `axis_w` (both in W).
+    pub fn rotor_proximity(
+        &self,
+        law: &ProximityLaw,
+        hub_w: &Vec3,
+        axis_w: &Vec3,
+    ) -> RotorProximity {
+        self.surface_below(hub_w, law.radius_m, law)
+            .proximity(law, hub_w.z, axis_w.z)
+    }
+
     /// Height of whatever the vehicle would stand on at (x, y) with its feet at `feet_z`: the
     /// highest top under (x, y) that is not above the feet (a 5 cm step is climbed), or the ground.
     pub fn support_height(&self, x: f64, y: f64, feet_z: f64) -> f64 {
@@ -127,5 +168,24 @@ mod tests {
         assert_eq!(w.support_height(4.0, 0.0, 0.76), 0.75);
         assert_eq!(w.support_height(4.0, 0.0, 0.3), 0.0);
         assert!((w.distance_below(&Vec3::new(4.0, 0.0, 1.0)) - 0.25).abs() < 1e-12);
+    }
+
+    #[test]
+    fn rotor_proximity_at_hand_points() {
+        let c = default_config().unwrap();
+        let w = World::from_config(&c.world);
+        let law = ProximityLaw::new(&c.vehicle.proximity, c.vehicle.rotor_radius_m());
+        let r = law.radius_m;
+        let up = Vec3::z();
+        // level rotor one radius over the table (fully covered): 1 + r / (K1 r) = 1.1
+        let p = w.rotor_proximity(&law, &Vec3::new(4.0, 0.0, 0.75 + r), &up);
+        assert!((p.lambda - 1.1).abs() < 1e-12 && (p.height_m - r).abs() < 1e-12);
+        // hub over the table's edge x = 2: half the disk covered, half the increase
+        let p = w.rotor_proximity(&law, &Vec3::new(2.0, 0.0, 0.75 + r), &up);
+        assert!((p.lambda - 1.05).abs() < 1e-9, "{}", p.lambda);
+        // beside the table, 3 m up: out of reach
+        let p = w.rotor_proximity(&law, &Vec3::new(0.0, 0.0, 3.0), &up);
+        assert_eq!(p.lambda, 1.0);
+        assert!((p.height_m - 3.0).abs() < 1e-12);
     }
 }

@@ -273,7 +273,7 @@ fn a_log_with_more_rotors_than_the_vehicle_is_refused() {
     let v = tiltsim::config::load(&[std::path::Path::new(&quad)])
         .unwrap()
         .vehicle;
-    let err = tiltsim::ident::read_signals(&[log], &v)
+    let err = tiltsim::ident::read_signals(&[log], &v, None)
         .err()
         .map(|e| e.to_string())
         .unwrap_or_default();

@@ -15,7 +15,7 @@ use std::fmt;
 use std::path::Path;
 
 use reader::{Origins, Section, overlay};
-use toml::Table;
+use toml::{Table, Value};
 
 pub use effects::{
     AeroTermsConfig, BatteryConfig, CeilingConfig, EffectsConfig, GroundEffectLaw, ImuConfig,
@@ -327,6 +327,58 @@ pub fn as_refs(sources: &[(String, String)]) -> Vec<(&str, &str)> {
         .iter()
         .map(|(n, t)| (n.as_str(), t.as_str()))
         .collect()
+}
+
+/// The world of `files` (config files overlaid on the defaults, as `--config` takes them) if
+/// one of them has a `[world]` section, with the file names that gave it.
+pub fn world_of_files(files: &[&Path]) -> Result<Option<(WorldConfig, String)>, ConfigError> {
+    let sources = read_sources(files)?;
+    let mut named = Vec::new();
+    for (name, text) in &sources {
+        if parse_toml(name, text)?.contains_key("world") {
+            named.push(name.clone());
+        }
+    }
+    if named.is_empty() {
+        return Ok(None);
+    }
+    Ok(Some((from_sources(&as_refs(&sources))?.world, named.join(", "))))
+}
+
+/// A world file: its `[world]` section alone (ground plane at `ground_z_m`, default 0, and its
+/// surfaces; none of the embedded default world's surfaces).
+pub fn read_world_file(path: &Path) -> Result<WorldConfig, ConfigError> {
+    let (name, text) = read_source(path)?;
+    let mut table = parse_toml(&name, &text)?;
+    let Some(Value::Table(mut world)) = table.remove("world") else {
+        return Err(ConfigError::Invalid(vec![ConfigIssue {
+            file: name,
+            key: "world".into(),
+            reason:
+                "no [world] section (the simulator's schema: ground_z_m and [[world.surface]] boxes)"
+                    .into(),
+        }]));
+    };
+    world
+        .entry("ground_z_m")
+        .or_insert(Value::Float(0.0));
+    let mut doc = Table::new();
+    doc.insert("world".into(), Value::Table(world));
+    let origins = Origins::new(&name);
+    let mut issues = Vec::new();
+    let c = read_world(&doc, &origins, &mut issues);
+    for key in table.keys() {
+        issues.push(ConfigIssue {
+            file: name.clone(),
+            key: key.clone(),
+            reason: "a world file holds only [world]".into(),
+        });
+    }
+    if issues.is_empty() {
+        Ok(c)
+    } else {
+        Err(ConfigError::Invalid(issues))
+    }
 }
 
 /// The embedded default configuration.

@@ -22,9 +22,10 @@ pub mod smoother;
 
 use std::time::Instant;
 
-use crate::config::VehicleConfig;
+use crate::config::{VehicleConfig, WorldConfig};
 use crate::log::FlightLog;
 use crate::model::Geometry;
+use crate::world::World;
 use candidates::Library;
 use residual::{FitData, Layout};
 use select::Selection;
@@ -63,13 +64,33 @@ pub enum IdentError {
     },
 }
 
+/// The world of the declared model: where its proximity effect (eq. 5.1-5.10) comes from when a
+/// log has no `lambda_i` / `d_surface_i` columns.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DeclaredWorld {
+    pub world: World,
+    /// Where it was read from, for the report.
+    pub source: String,
+}
+
+impl DeclaredWorld {
+    pub fn new(world: &WorldConfig, source: impl Into<String>) -> DeclaredWorld {
+        DeclaredWorld {
+            world: World::from_config(world),
+            source: source.into(),
+        }
+    }
+}
+
 /// Settings of the identification.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct IdentifyOptions {
     /// Half width of the smoothing window, s.
     pub half_window_s: f64,
     /// Number of contiguous cross-validation blocks over all logs.
     pub blocks: usize,
+    /// The world the logs were flown in (None: lambda = 1 unless a log has `lambda_i`).
+    pub world: Option<DeclaredWorld>,
 }
 
 impl Default for IdentifyOptions {
@@ -77,6 +98,7 @@ impl Default for IdentifyOptions {
         IdentifyOptions {
             half_window_s: 0.1,
             blocks: 10,
+            world: None,
         }
     }
 }
@@ -95,14 +117,16 @@ pub struct Identification<'a> {
     pub elapsed_s: f64,
 }
 
-/// Reads the signals of every log (errors name file, line and column).
+/// Reads the signals of every log (errors name file, line and column); the declared model's
+/// lambda comes from the log's columns, else from `world`, else it is 1.
 pub fn read_signals(
     logs: &[FlightLog],
     vehicle: &VehicleConfig,
+    world: Option<&DeclaredWorld>,
 ) -> Result<Vec<Signals>, IdentError> {
     let geom = Geometry::from_config(vehicle);
     logs.iter()
-        .map(|l| Signals::from_log(l, vehicle, &geom))
+        .map(|l| Signals::from_log(l, vehicle, &geom, world))
         .collect()
 }
 
@@ -161,7 +185,7 @@ pub fn run(
     out: &std::path::Path,
 ) -> Result<RunOutput, Box<dyn std::error::Error + Send + Sync>> {
     let start = Instant::now();
-    let signals = read_signals(logs, vehicle)?;
+    let signals = read_signals(logs, vehicle, opts.world.as_ref())?;
     let geom = Geometry::from_config(vehicle);
     tracing::debug!(seconds = start.elapsed().as_secs_f64(), "signals read");
     let data = FitData::build(&signals, &geom, layout(opts));

@@ -11,7 +11,7 @@ use super::Identification;
 use super::candidates::{Signal, Term};
 use super::residual::AXES;
 use super::select::FittedTerm;
-use super::signals::{AccelerationSource, ActuatorSource, ExcludedRows};
+use super::signals::{AccelerationSource, ActuatorSource, ExcludedRows, ProximitySource};
 use crate::config::effects::effects_to_toml;
 use crate::config::{
     CeilingConfig, EffectsConfig, GroundEffectLaw, VehicleConfig, vehicle_to_toml,
@@ -80,6 +80,9 @@ pub struct LogEntry {
     pub tilt_columns: bool,
     pub surface_distance_columns: bool,
     pub lambda_columns: bool,
+    /// Where the declared model's lambda_i and hub heights come from.
+    pub proximity: ProximitySource,
+    pub proximity_source: String,
     pub excluded_rows: ExcludedRows,
 }
 
@@ -312,6 +315,8 @@ pub fn build(id: &Identification) -> Report {
                 tilt_columns: s.has_tilt,
                 surface_distance_columns: s.has_surface_distance,
                 lambda_columns: s.has_lambda,
+                proximity: s.proximity.clone(),
+                proximity_source: s.proximity.describe(),
                 excluded_rows: s.excluded.clone(),
             }
         })
@@ -500,6 +505,10 @@ pub fn markdown(r: &Report) -> String {
             l.surface_distance_columns,
             excluded
         );
+    }
+    let _ = writeln!(s, "\nDeclared proximity effect (part of the nominal model, not a discovery):\n");
+    for l in &r.logs {
+        let _ = writeln!(s, "* {}: {}", l.file, l.proximity_source);
     }
     let _ = writeln!(s, "\n## Effects\n");
     if r.effects.is_empty() {

@@ -4,7 +4,8 @@
 
 use nalgebra::{Quaternion, UnitQuaternion};
 
-use super::IdentError;
+use super::{DeclaredWorld, IdentError};
+use crate::model::proximity::ProximityLaw;
 use crate::config::VehicleConfig;
 use crate::log::FlightLog;
 use crate::model::energy::total_power;
@@ -30,6 +31,34 @@ pub enum AccelerationSource {
     Accelerometer,
     /// d/dt of `vx`, `vy`, `vz` by the local quadratic fit of [`super::smoother`].
     DifferentiatedVelocity,
+}
+
+/// Where the declared model's proximity ratio lambda_i and hub heights come from.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ProximitySource {
+    /// The log's `lambda_i` (and `d_surface_i`) columns.
+    LogColumns,
+    /// Computed with the simulator's proximity model (eq. 5.1-5.10) from the logged pose and
+    /// tilts over the world of this file.
+    WorldFile(String),
+    /// No world: lambda = 1, heights above z = 0.
+    None,
+}
+
+impl ProximitySource {
+    /// A sentence for the report.
+    pub fn describe(&self) -> String {
+        match self {
+            ProximitySource::LogColumns => "lambda_i from the log's columns".into(),
+            ProximitySource::WorldFile(f) => format!(
+                "lambda_i computed with the simulator's proximity model (eq. 5.1-5.10) from the logged pose and tilts over the world of {f}"
+            ),
+            ProximitySource::None => {
+                "no world given and no lambda_i columns: lambda = 1 (no proximity effect declared), heights above z = 0".into()
+            }
+        }
+    }
 }
 
 /// Rows that cannot be used, with the reason of the first few.
@@ -83,6 +112,8 @@ pub struct Signals {
     pub has_surface_distance: bool,
     /// The log has `lambda_i` columns.
     pub has_lambda: bool,
+    /// Where lambda_i and the hub heights come from.
+    pub proximity: ProximitySource,
 }
 
 impl Signals {
@@ -114,6 +145,7 @@ impl Signals {
         log: &FlightLog,
         vehicle: &VehicleConfig,
         geom: &Geometry,
+        world: Option<&DeclaredWorld>,
     ) -> Result<Signals, IdentError> {
         let n = vehicle.rotor_count;
         let rows = log.len();
@@ -213,7 +245,13 @@ impl Signals {
             has_tilt: tilt.is_some(),
             has_surface_distance: surface_cols.is_some(),
             has_lambda: lambda_cols.is_some(),
+            proximity: match (&lambda_cols, world) {
+                (Some(_), _) => ProximitySource::LogColumns,
+                (None, Some(w)) => ProximitySource::WorldFile(w.source.clone()),
+                (None, None) => ProximitySource::None,
+            },
         };
+        let law = ProximityLaw::new(&vehicle.proximity, geom.radius_m);
         let c_f = geom.c_f;
         let thrust_map = vehicle.thrust_map;
         for k in 0..rows {
@@ -258,14 +296,23 @@ impl Signals {
                 }
                 let hub_z = s.p_w[k].z + up.dot(&geom.rotor_pos_b[i]);
                 s.hub_z[k * n + i] = hub_z;
-                s.height[k * n + i] = match &surface_cols {
-                    Some(d) => {
+                let declared = world.filter(|_| !(s.has_lambda && s.has_surface_distance)).map(|w| {
+                    let hub_w = s.p_w[k] + s.r_wb[k] * geom.rotor_pos_b[i];
+                    let axis_w = s.r_wb[k] * geom.rotor_axis_b(i, s.alpha[k * n + i]);
+                    w.world.rotor_proximity(&law, &hub_w, &axis_w)
+                });
+                if let (None, Some(p)) = (&lambda_cols, declared) {
+                    s.lambda[k * n + i] = p.lambda;
+                }
+                s.height[k * n + i] = match (&surface_cols, declared) {
+                    (Some(d), _) => {
                         if !d[i][k].is_finite() {
                             note("d_surface", i);
                         }
                         d[i][k]
                     }
-                    None => hub_z,
+                    (None, Some(p)) => p.height_m,
+                    (None, None) => hub_z,
                 };
             }
             if let Some(a) = &s.specific_force_b

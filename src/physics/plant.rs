@@ -272,13 +272,11 @@ impl Plant {
         let mut height = [f64::INFINITY; N];
         let up = r_wb.row(2).transpose();
         for i in 0..N {
-            let below = &self.env.below[i];
-            let h = s.p_w.z + up.dot(&self.geom.rotor_pos_b[i]) - below.top_z;
-            height[i] = h;
-            if self.proximity && h < self.law.cutoff_height_m {
-                let cos_phi = up.dot(&axes_b[i]);
-                let sin_phi = (1.0 - cos_phi * cos_phi).max(0.0).sqrt();
-                lambda[i] = self.law.lambda(cos_phi, sin_phi, h, below.coverage);
+            let hub_z = s.p_w.z + up.dot(&self.geom.rotor_pos_b[i]);
+            let p = self.env.below[i].proximity(&self.law, hub_z, up.dot(&axes_b[i]));
+            height[i] = p.height_m;
+            if self.proximity {
+                lambda[i] = p.lambda;
             }
         }
         (lambda, height)

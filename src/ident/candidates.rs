@@ -177,6 +177,9 @@ pub enum Term {
     VoltageSag,
     /// Generic: constant torque on one body axis.
     TorqueBias(usize),
+    /// Generic: constant force on one body axis (what a velocity-only log shows of a constant
+    /// external force; with an accelerometer, `AccelBias` is the named alternative).
+    ForceBias(usize),
     /// Generic: a signal (centred) on one residual axis.
     Generic(Signal, usize),
     /// The same signal with its mean kept (used to test whether a named offset-like effect is
@@ -234,14 +237,17 @@ impl Term {
             Term::TiltBacklash(_) => "tilt_backlash",
             Term::TiltBias(_) => "tilt_bias",
             Term::VoltageSag => "voltage_sag",
-            Term::TorqueBias(_) | Term::Generic(..) | Term::GenericWithMean(..) => "generic",
+            Term::TorqueBias(_)
+            | Term::ForceBias(_)
+            | Term::Generic(..)
+            | Term::GenericWithMean(..) => "generic",
         }
     }
 
     pub fn is_generic(&self) -> bool {
         matches!(
             self,
-            Term::TorqueBias(_) | Term::Generic(..) | Term::GenericWithMean(..)
+            Term::TorqueBias(_) | Term::ForceBias(_) | Term::Generic(..) | Term::GenericWithMean(..)
         )
     }
 
@@ -272,6 +278,7 @@ impl Term {
     pub fn label(&self) -> String {
         match self {
             Term::TorqueBias(a) => format!("constant torque t{}", AXIS_LETTER[*a]),
+            Term::ForceBias(a) => format!("constant force f{}", AXIS_LETTER[*a]),
             Term::Generic(s, a) | Term::GenericWithMean(s, a) => {
                 format!("{} ~ {}", super::residual::AXES[*a], s.name())
             }
@@ -284,13 +291,17 @@ impl Term {
         }
     }
 
-    /// Terms that cannot be in a model together with this one (alternative forms of one effect).
+    /// Terms that cannot be in a model together with this one: alternative forms of one effect,
+    /// and the two readings of one thrust-scale error (the force the rotors give per unit of
+    /// weight), which only the thrust moments can tell apart: one name, the other ambiguous.
     pub fn excludes(&self, other: &Term) -> bool {
         use Term::*;
         matches!(
             (self, other),
             (GroundCheesemanBennett, GroundSanchezCuevas)
                 | (GroundSanchezCuevas, GroundCheesemanBennett)
+                | (Mass, ThrustCoefficient)
+                | (ThrustCoefficient, Mass)
         ) || matches!((self, other), (TiltLag(a), TiltRateLimit(b)) | (TiltRateLimit(a), TiltLag(b)) if a == b)
     }
 
@@ -373,7 +384,10 @@ pub struct Library<'a> {
     generic_mean: Vec<f64>,
     n: usize,
     all_tilt: bool,
+    all_accelerometer: bool,
     any_surface: bool,
+    /// The largest total rotor thrust at any fit point, N (at least the weight).
+    thrust_capacity_n: f64,
     /// Whether columns are smoothed over the window like the residual (the default), or only
     /// evaluated at the window centre (a cheap approximation for searching nonlinear
     /// parameters; the selected value is then refined and scored with smoothed columns).
@@ -450,14 +464,34 @@ impl<'a> Library<'a> {
                 m
             },
             all_tilt: data.signals.iter().all(|s| s.has_tilt),
+            all_accelerometer: data.signals.iter().all(|s| s.specific_force_b.is_some()),
+            thrust_capacity_n: data
+                .points
+                .iter()
+                .map(|fp| {
+                    let s = &data.signals[fp.log];
+                    let (k, geom) = (fp.k, data.geom);
+                    geom.body_wrench(
+                        s.rotors(&s.omega_sq, k),
+                        s.rotors(&s.alpha, k),
+                        s.rotors(&s.lambda, k),
+                    )
+                    .0
+                    .norm()
+                })
+                .fold(data.geom.mass_kg * data.geom.gravity, f64::max),
             any_surface: data.signals.iter().any(|s| s.has_surface_distance),
         }
     }
 
     /// Every term this data can speak about.
     pub fn terms(&self) -> Vec<Term> {
-        let mut t = vec![
-            Term::AccelBias,
+        let mut t = Vec::new();
+        // without an accelerometer there is no accelerometer bias: a constant force is generic
+        if self.all_accelerometer {
+            t.push(Term::AccelBias);
+        }
+        t.extend([
             Term::ThrustCoefficient,
             Term::Mass,
             Term::ComOffset,
@@ -469,7 +503,7 @@ impl<'a> Library<'a> {
             Term::Ceiling,
             Term::MotorLag,
             Term::VoltageSag,
-        ];
+        ]);
         for i in 0..self.n {
             t.push(Term::RotorThrustLoss(i));
             if self.all_tilt {
@@ -482,6 +516,7 @@ impl<'a> Library<'a> {
             }
         }
         for a in 0..3 {
+            t.push(Term::ForceBias(a));
             t.push(Term::TorqueBias(a));
         }
         for (sig, _) in &self.generic {
@@ -493,6 +528,12 @@ impl<'a> Library<'a> {
             }
         }
         t
+    }
+
+    /// The largest total rotor thrust at any fit point, N (at least the weight): no effect can
+    /// have needed more force than the rotors gave.
+    pub fn thrust_capacity_n(&self) -> f64 {
+        self.thrust_capacity_n
     }
 
     pub fn is_smoothed(&self) -> bool {
@@ -705,6 +746,7 @@ impl<'a> Library<'a> {
                 fixed: None,
             },
             Term::TorqueBias(a) => free(Col::Axis(3 + a, vec![1.0; len])),
+            Term::ForceBias(a) => free(Col::Axis(a, vec![1.0; len])),
             Term::Generic(sig, a) => free(Col::Axis(a, self.signal(sig).to_vec())),
             Term::GenericWithMean(sig, a) => {
                 let (mean, v) = (self.signal_mean(sig), self.signal(sig));
@@ -824,6 +866,11 @@ impl<'a> Library<'a> {
                 c(0),
                 "N m",
             )],
+            Term::ForceBias(a) => vec![param(
+                &format!("force_{}_n", AXIS_LETTER[a]),
+                c(0),
+                "N",
+            )],
             Term::Generic(..) | Term::GenericWithMean(..) => {
                 vec![param("coefficient", c(0), "N or N m per signal unit")]
             }
@@ -870,15 +917,15 @@ impl<'a> Library<'a> {
                 ))
             }
         };
-        let weight = g.mass_kg * g.gravity;
         let arm = g.rotor_pos_b.iter().map(|p| p.norm()).fold(0.0, f64::max);
-        let hover_omega = (g.omega_rest()).sqrt();
+        // magnitudes are bounded by the thrust the rotors gave (checked by the selection for
+        // every term); here only what the physics of each law demands
         match term {
-            Term::AccelBias => {
-                let norm = (v(0).powi(2) + v(1).powi(2) + v(2).powi(2)).sqrt();
-                within(norm, 0.0, 2.0, "|bias| (m/s^2)")
-            }
-            Term::TorqueBias(_) | Term::Generic(..) | Term::GenericWithMean(..) => Ok(()),
+            Term::AccelBias
+            | Term::TorqueBias(_)
+            | Term::ForceBias(_)
+            | Term::Generic(..)
+            | Term::GenericWithMean(..) => Ok(()),
             Term::ThrustCoefficient => within(v(1), 0.5, 1.5, "thrust factor"),
             Term::Mass => within(v(0) / g.mass_kg, 0.5, 2.0, "mass / nominal"),
             // a damaged rotor loses thrust: a factor above 1 is not this effect
@@ -887,14 +934,10 @@ impl<'a> Library<'a> {
                 let norm = (v(0).powi(2) + v(1).powi(2) + v(2).powi(2)).sqrt();
                 within(norm, 0.0, 0.5 * arm, "|CoM offset| (m)")
             }
-            // at 5 m/s the drag must stay below the weight, and oppose the motion
-            Term::RotorDrag | Term::Inflow => within(
-                v(0) * hover_omega * 5.0 * g.rotor_count() as f64,
-                0.0,
-                weight,
-                "force at 5 m/s (N)",
-            ),
-            Term::BodyDrag => within(v(0) * 25.0, 0.0, weight, "force at 5 m/s (N)"),
+            // drag opposes the air's motion relative to the vehicle
+            Term::RotorDrag | Term::Inflow | Term::BodyDrag => {
+                within(v(0), 0.0, f64::INFINITY, "drag coefficient")
+            }
             Term::GroundCheesemanBennett => within(v(0), 0.1, 4.0, "strength"),
             Term::GroundSanchezCuevas => within(v(0), 0.0, 8.0, "body lift K_b"),
             Term::Ceiling => within(v(1), 0.05, 4.0, "strength"),

@@ -101,31 +101,106 @@ impl Col {
             }
         }
     }
+
+    /// self - other, point by point (both over the same points).
+    pub fn minus(&self, other: &Col) -> Col {
+        let n = match self {
+            Col::Full(v) => v.len(),
+            Col::Axis(_, v) => v.len(),
+        };
+        Col::Full(
+            (0..n)
+                .map(|p| std::array::from_fn(|a| self.at(p, a) - other.at(p, a)))
+                .collect(),
+        )
+    }
+
+    /// Per-axis sums over points in `r` of self * other.
+    pub fn dot_axes(&self, other: &Col, r: Range<usize>) -> [f64; 6] {
+        let mut out = [0.0; 6];
+        match (self, other) {
+            (Col::Full(a), Col::Full(b)) => {
+                for (x, y) in a[r.clone()].iter().zip(&b[r]) {
+                    for k in 0..6 {
+                        out[k] += x[k] * y[k];
+                    }
+                }
+            }
+            (Col::Full(a), Col::Axis(k, b)) | (Col::Axis(k, b), Col::Full(a)) => {
+                out[*k] = a[r.clone()].iter().zip(&b[r]).map(|(x, y)| x[*k] * y).sum();
+            }
+            (Col::Axis(i, a), Col::Axis(j, b)) => {
+                if i == j {
+                    out[*i] = a[r.clone()].iter().zip(&b[r]).map(|(x, y)| x * y).sum();
+                }
+            }
+        }
+        out
+    }
+
+    /// Per-axis sums over points in `r` of self * y.
+    pub fn dot_y_axes(&self, y: &[[f64; 6]], r: Range<usize>) -> [f64; 6] {
+        let mut out = [0.0; 6];
+        match self {
+            Col::Full(a) => {
+                for (x, y) in a[r.clone()].iter().zip(&y[r]) {
+                    for k in 0..6 {
+                        out[k] += x[k] * y[k];
+                    }
+                }
+            }
+            Col::Axis(k, a) => {
+                out[*k] = a[r.clone()].iter().zip(&y[r]).map(|(x, y)| x * y[*k]).sum();
+            }
+        }
+        out
+    }
 }
 
-/// X^T X, X^T y and y^T y of one block.
+/// X^T X, X^T y and y^T y of one block and one residual axis.
 #[derive(Clone, Debug, PartialEq)]
-pub struct BlockStats {
+pub struct NormalEquations {
     pub xtx: DMatrix<f64>,
     pub xty: DVector<f64>,
     pub yty: f64,
 }
 
-impl BlockStats {
-    fn zeros(p: usize) -> BlockStats {
-        BlockStats {
+impl NormalEquations {
+    fn zeros(p: usize) -> NormalEquations {
+        NormalEquations {
             xtx: DMatrix::zeros(p, p),
             xty: DVector::zeros(p),
             yty: 0.0,
         }
     }
 
-    /// Sum of squared residuals of this block for coefficients `theta`.
+    fn add(&mut self, other: &NormalEquations) {
+        self.xtx += &other.xtx;
+        self.xty += &other.xty;
+        self.yty += other.yty;
+    }
+
+    /// Sum of squared residuals for coefficients `theta`.
     pub fn sse(&self, theta: &DVector<f64>) -> f64 {
         if theta.is_empty() {
             return self.yty;
         }
         (self.yty - 2.0 * theta.dot(&self.xty) + theta.dot(&(&self.xtx * theta))).max(0.0)
+    }
+}
+
+/// The normal equations of one block: per residual axis (for per-axis held-out scores) and
+/// summed over the axes (for the fit).
+#[derive(Clone, Debug, PartialEq)]
+pub struct BlockStats {
+    pub axes: [NormalEquations; 6],
+    pub total: NormalEquations,
+}
+
+impl BlockStats {
+    /// Per-axis sums of squared residuals of this block for coefficients `theta`.
+    pub fn sse_axes(&self, theta: &DVector<f64>) -> [f64; 6] {
+        std::array::from_fn(|a| self.axes[a].sse(theta))
     }
 }
 
@@ -135,20 +210,30 @@ pub fn block_stats(cols: &[&Col], y: &[[f64; 6]], blocks: &[Range<usize>]) -> Ve
     blocks
         .iter()
         .map(|r| {
-            let mut s = BlockStats::zeros(p);
-            s.yty = y[r.clone()]
-                .iter()
-                .map(|v| v.iter().map(|x| x * x).sum::<f64>())
-                .sum();
-            for i in 0..p {
-                s.xty[i] = cols[i].dot_y(y, r.clone());
-                for j in 0..=i {
-                    let d = cols[i].dot(cols[j], r.clone());
-                    s.xtx[(i, j)] = d;
-                    s.xtx[(j, i)] = d;
+            let mut axes: [NormalEquations; 6] = std::array::from_fn(|_| NormalEquations::zeros(p));
+            for v in &y[r.clone()] {
+                for (a, e) in axes.iter_mut().enumerate() {
+                    e.yty += v[a] * v[a];
                 }
             }
-            s
+            for i in 0..p {
+                let xy = cols[i].dot_y_axes(y, r.clone());
+                for a in 0..6 {
+                    axes[a].xty[i] = xy[a];
+                }
+                for j in 0..=i {
+                    let d = cols[i].dot_axes(cols[j], r.clone());
+                    for a in 0..6 {
+                        axes[a].xtx[(i, j)] = d[a];
+                        axes[a].xtx[(j, i)] = d[a];
+                    }
+                }
+            }
+            let mut total = NormalEquations::zeros(p);
+            for e in &axes {
+                total.add(e);
+            }
+            BlockStats { axes, total }
         })
         .collect()
 }
@@ -188,8 +273,8 @@ pub fn solve(xtx: &DMatrix<f64>, xty: &DVector<f64>) -> DVector<f64> {
 /// The result of contiguous-block cross-validation.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CrossValidation {
-    /// Held-out sum of squares over all blocks (weighted).
-    pub sse: f64,
+    /// Held-out sum of squares over all blocks (weighted), per residual axis.
+    pub sse_axes: [f64; 6],
     /// Coefficients fitted on all blocks.
     pub theta: DVector<f64>,
     /// Coefficients fitted without block k, for each k.
@@ -197,6 +282,11 @@ pub struct CrossValidation {
 }
 
 impl CrossValidation {
+    /// Held-out sum of squares over all axes (weighted).
+    pub fn sse(&self) -> f64 {
+        self.sse_axes.iter().sum()
+    }
+
     /// Delete-one-block jackknife standard error of each coefficient.
     pub fn std_errors(&self) -> Vec<f64> {
         jackknife(
@@ -227,25 +317,33 @@ pub fn jackknife(folds: &[Vec<f64>]) -> Vec<f64> {
         .collect()
 }
 
+/// The normal equations summed over all blocks but `skip`.
+pub fn pooled(stats: &[BlockStats], skip: Option<usize>) -> NormalEquations {
+    let p = stats.first().map_or(0, |s| s.total.xty.len());
+    let mut total = NormalEquations::zeros(p);
+    for (b, s) in stats.iter().enumerate() {
+        if Some(b) != skip {
+            total.add(&s.total);
+        }
+    }
+    total
+}
+
 /// Fits on all blocks but one, predicts that one, for every block.
 pub fn cross_validate(stats: &[BlockStats]) -> CrossValidation {
-    let p = stats.first().map_or(0, |s| s.xty.len());
-    let mut total = BlockStats::zeros(p);
-    for s in stats {
-        total.xtx += &s.xtx;
-        total.xty += &s.xty;
-        total.yty += s.yty;
-    }
+    let total = pooled(stats, None);
     let theta = solve(&total.xtx, &total.xty);
-    let mut sse = 0.0;
+    let mut sse_axes = [0.0; 6];
     let mut fold_theta = Vec::with_capacity(stats.len());
     for s in stats {
-        let t = solve(&(&total.xtx - &s.xtx), &(&total.xty - &s.xty));
-        sse += s.sse(&t);
+        let t = solve(&(&total.xtx - &s.total.xtx), &(&total.xty - &s.total.xty));
+        for (acc, v) in sse_axes.iter_mut().zip(s.sse_axes(&t)) {
+            *acc += v;
+        }
         fold_theta.push(t);
     }
     CrossValidation {
-        sse,
+        sse_axes,
         theta,
         fold_theta,
     }
@@ -381,7 +479,7 @@ mod tests {
         let blocks: Vec<Range<usize>> = (0..10).map(|b| b * 40..(b + 1) * 40).collect();
         let cv = cross_validate(&block_stats(&[&c1, &c2], &y, &blocks));
         assert!((cv.theta[0] - 2.0).abs() < 1e-8 && (cv.theta[1] + 0.5).abs() < 1e-8);
-        assert!(cv.sse < 1e-12);
+        assert!(cv.sse() < 1e-12);
         assert!(cv.std_errors().iter().all(|s| *s < 1e-6));
     }
 

@@ -12,10 +12,12 @@
 //! The library works from logs only (no simulator); see `docs/identify.md`.
 
 pub mod candidates;
+pub mod finish;
 pub mod fit;
 pub mod plots;
 pub mod report;
 pub mod residual;
+pub mod scorer;
 pub mod select;
 pub mod signals;
 pub mod smoother;

@@ -100,7 +100,7 @@ pub fn draw_all(id: &Identification, dir: &Path) -> Result<Vec<PathBuf>, PlotErr
                 let e = |x: usize| {
                     contribution
                         .iter()
-                        .map(|c| (c[x] * id.data.weights[x]).powi(2))
+                        .map(|c| (c[x] / id.data.noise_scale[x]).powi(2))
                         .sum::<f64>()
                 };
                 e(*a).total_cmp(&e(*b))

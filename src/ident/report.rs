@@ -125,6 +125,8 @@ pub struct Report {
     /// "no unmodelled effect found", or a one-line summary.
     pub conclusion: String,
     pub effects: Vec<EffectEntry>,
+    /// Axes the log cannot inform, left out of the selection and of the RMSE: (axis, reason).
+    pub axes_not_informed: Vec<(String, String)>,
     pub rmse_before: PerAxis,
     pub rmse_after: PerAxis,
     pub rmse_reduction_pct: PerAxis,
@@ -256,9 +258,12 @@ pub fn build(id: &Identification) -> Report {
     let data = id.data;
     let y = &data.y;
     let pred = &id.selection.heldout_prediction;
-    let before: [f64; 6] = std::array::from_fn(|a| rmse(y.iter().map(|v| v[a])));
-    let after: [f64; 6] =
-        std::array::from_fn(|a| rmse(y.iter().zip(pred).map(|(v, p)| v[a] - p[a])));
+    // axes the log cannot inform are left out (NaN, null in report.json; the reason is listed)
+    let informed = |a: usize, x: f64| if data.axes[a].informed { x } else { f64::NAN };
+    let before: [f64; 6] = std::array::from_fn(|a| informed(a, rmse(y.iter().map(|v| v[a]))));
+    let after: [f64; 6] = std::array::from_fn(|a| {
+        informed(a, rmse(y.iter().zip(pred).map(|(v, p)| v[a] - p[a])))
+    });
     let reduction: [f64; 6] = std::array::from_fn(|a| {
         if before[a] > 0.0 {
             100.0 * (1.0 - after[a] / before[a])
@@ -266,7 +271,7 @@ pub fn build(id: &Identification) -> Report {
             0.0
         }
     });
-    let remaining: [f64; 6] = std::array::from_fn(|a| after[a] * data.weights[a]);
+    let remaining: [f64; 6] = std::array::from_fn(|a| after[a] / data.noise_scale[a]);
     let effects = effect_entries(id);
     let generic_terms: Vec<String> = id
         .selection
@@ -327,6 +332,12 @@ pub fn build(id: &Identification) -> Report {
         logs,
         conclusion,
         effects,
+        axes_not_informed: data
+            .axes
+            .iter()
+            .zip(super::residual::AXES)
+            .filter_map(|(i, name)| i.reason.clone().map(|r| (name.to_string(), r)))
+            .collect(),
         rmse_before: PerAxis::from_array(before),
         rmse_after: PerAxis::from_array(after),
         rmse_reduction_pct: PerAxis::from_array(reduction),
@@ -426,7 +437,10 @@ pub fn identified_model(id: &Identification) -> (VehicleConfig, EffectsConfig) {
                 e.battery.sag_v_per_j = param(f, 0) * ASSUMED_NOMINAL_VOLTAGE_V;
                 e.battery.nominal_voltage_v = ASSUMED_NOMINAL_VOLTAGE_V;
             }
-            Term::TorqueBias(_) | Term::Generic(..) | Term::GenericWithMean(..) => {}
+            Term::TorqueBias(_)
+            | Term::ForceBias(_)
+            | Term::Generic(..)
+            | Term::GenericWithMean(..) => {}
         }
     }
     if let Some((w, _)) = id.selection.wind {
@@ -562,6 +576,9 @@ pub fn markdown(r: &Report) -> String {
         "\n## Held-out RMSE of the residual wrench\n\n{}\n",
         r.heldout
     );
+    for (axis, why) in &r.axes_not_informed {
+        let _ = writeln!(s, "Axis {axis} is left out of the selection and the RMSE: {why}.\n");
+    }
     let _ = writeln!(
         s,
         "| | fx [N] | fy [N] | fz [N] | tx [N m] | ty [N m] | tz [N m] |\n|---|---|---|---|---|---|---|"

@@ -53,8 +53,14 @@ pub struct FitData<'a> {
     pub block_spans: Vec<BlockSpan>,
     /// Residual wrench at each point, physical units.
     pub y: Vec<[f64; 6]>,
-    /// 1 / noise scale per axis (the fit works in units of noise).
+    /// Fit weight per axis: 1 / the nominal residual's RMS (floored at the noise), so that every
+    /// informed axis counts alike however far it is above its noise; 0 on axes the log cannot
+    /// inform (see [`AxisInformation`]).
     pub weights: [f64; 6],
+    /// Noise scale of each axis (N, N m): the residual's noise, floored.
+    pub noise_scale: [f64; 6],
+    /// Whether each axis can be informed by this log, and why not.
+    pub axes: [AxisInformation; 6],
     pub noise: NoiseEstimate,
     /// Half width of the smoothing window, samples, and the spacing of fit points.
     pub half_window: usize,
@@ -62,6 +68,59 @@ pub struct FitData<'a> {
     /// Smoothing weights S of each point's window (2 half_window + 1 per point, flat), for
     /// columns that must be smoothed like the residual (bursty actuator terms).
     pub smoothing: Vec<f64>,
+}
+
+/// Whether the log can inform one residual axis.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct AxisInformation {
+    pub informed: bool,
+    /// Why not, when it cannot.
+    pub reason: Option<String>,
+}
+
+/// A torque axis is not informed when the nominal model's torque on it varies by less than
+/// this fraction of the measured torque...
+const UNINFORMED_MODEL_SHARE: f64 = 0.05;
+/// ...while the measured torque varies by more than this many noise levels: the vehicle is
+/// clearly steered about the axis by torques the logged actuators do not carry (e.g. only the
+/// collective thrust, split evenly).
+const UNINFORMED_MEASURED_NOISE: f64 = 5.0;
+
+/// Standard deviation of a series.
+fn std_dev(x: impl Iterator<Item = f64> + Clone) -> f64 {
+    let n = x.clone().count().max(1) as f64;
+    let mean = x.clone().sum::<f64>() / n;
+    (x.map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt()
+}
+
+/// Which axes the log informs: torque axes whose measured torque (J omega_dot + omega x J omega)
+/// the modelled actuators cannot have produced carry no information about the model.
+fn axis_information(model_tau: &[Vec3], measured_tau: &[Vec3], noise: &[f64; 6]) -> [AxisInformation; 6] {
+    std::array::from_fn(|a| {
+        if a < 3 {
+            return AxisInformation {
+                informed: true,
+                reason: None,
+            };
+        }
+        let k = a - 3;
+        let model = std_dev(model_tau.iter().map(|t| t[k]));
+        let measured = std_dev(measured_tau.iter().map(|t| t[k]));
+        if model < UNINFORMED_MODEL_SHARE * measured && measured > UNINFORMED_MEASURED_NOISE * noise[a] {
+            AxisInformation {
+                informed: false,
+                reason: Some(format!(
+                    "the logged actuators give the model almost no torque about {} (std {model:.2e} N m) while the measured torque varies by {measured:.2e} N m: the log does not carry the per-rotor thrusts (e.g. only the collective thrust, split evenly)",
+                    ["x", "y", "z"][k]
+                )),
+            }
+        } else {
+            AxisInformation {
+                informed: true,
+                reason: None,
+            }
+        }
+    })
 }
 
 /// How the fit points are laid out.
@@ -126,6 +185,8 @@ impl<'a> FitData<'a> {
         let mut norms = (Vec::new(), Vec::new());
         let mut smoothing = Vec::new();
         let mut noise_segments = Vec::new();
+        let mut model_tau = Vec::new();
+        let mut measured_taus = Vec::new();
         let dt = signals
             .iter()
             .map(|s| s.median_dt())
@@ -138,6 +199,7 @@ impl<'a> FitData<'a> {
             // nominal wrench per sample: world-frame force, body torque plus gyroscopic term
             let mut f_model_w = Vec::with_capacity(s.len());
             let mut tau_rhs = Vec::with_capacity(s.len());
+            let mut tau_gyro = Vec::with_capacity(s.len());
             let mut meas_w = Vec::with_capacity(s.len());
             for k in 0..s.len() {
                 let (f, tau) = geom.body_wrench(
@@ -147,7 +209,8 @@ impl<'a> FitData<'a> {
                 );
                 let w = s.omega_b[k];
                 f_model_w.push(s.r_wb[k] * f);
-                tau_rhs.push(w.cross(&(inertia * w)) - tau);
+                tau_gyro.push(w.cross(&(inertia * w)));
+                tau_rhs.push(tau);
                 if let Some(a) = &s.specific_force_b {
                     meas_w.push(s.r_wb[k] * a[k] * m);
                 }
@@ -171,11 +234,13 @@ impl<'a> FitData<'a> {
                     let mut sf = Vec3::zeros();
                     let mut sm = Vec3::zeros();
                     let mut st = Vec3::zeros();
+                    let mut sg = Vec3::zeros();
                     for (j, k) in win.clone().enumerate() {
                         dv += s.v_w[k] * d[j];
                         dw += s.omega_b[k] * d[j];
                         sf += f_model_w[k] * sw[j];
                         st += tau_rhs[k] * sw[j];
+                        sg += tau_gyro[k] * sw[j];
                         if !meas_w.is_empty() {
                             sm += meas_w[k] * sw[j];
                         }
@@ -187,7 +252,10 @@ impl<'a> FitData<'a> {
                         }
                     };
                     let r_f = s.r_wb[c].transpose() * (measured_w - sf);
-                    let r_t = inertia * dw + st;
+                    let measured_tau = inertia * dw + sg;
+                    let r_t = measured_tau - st;
+                    model_tau.push(st);
+                    measured_taus.push(measured_tau);
                     y.push([r_f.x, r_f.y, r_f.z, r_t.x, r_t.y, r_t.z]);
                     points.push(FitPoint { log: li, k: c });
                     norms.0.push(sw.iter().map(|x| x * x).sum::<f64>().sqrt());
@@ -205,9 +273,17 @@ impl<'a> FitData<'a> {
             .map(|p| p.norm())
             .fold(0.0, f64::max)
             .max(0.1);
-        let weights = std::array::from_fn(|a| {
+        let noise_scale: [f64; 6] = std::array::from_fn(|a| {
             let floor = if a < 3 { floor_f } else { floor_f * arm };
-            1.0 / noise.residual[a].max(floor)
+            noise.residual[a].max(floor)
+        });
+        let axes = axis_information(&model_tau, &measured_taus, &noise_scale);
+        let weights = std::array::from_fn(|a| {
+            if !axes[a].informed {
+                return 0.0;
+            }
+            let rms = (y.iter().map(|v| v[a] * v[a]).sum::<f64>() / y.len().max(1) as f64).sqrt();
+            1.0 / rms.max(noise_scale[a])
         });
         let (blocks, block_spans) = make_blocks(signals, &points, layout.blocks);
         FitData {
@@ -218,6 +294,8 @@ impl<'a> FitData<'a> {
             block_spans,
             y,
             weights,
+            noise_scale,
+            axes,
             noise,
             half_window,
             stride,
@@ -262,6 +340,18 @@ impl<'a> FitData<'a> {
         }
         let f_b = s.r_wb[self.points[p].k].transpose() * f_w;
         [f_b.x, f_b.y, f_b.z, t_b.x, t_b.y, t_b.z]
+    }
+
+    /// Factor from a weighted sum of squares on axis `a` to units of the noise variance (0 on
+    /// axes that are not informed).
+    pub fn noise_units(&self, a: usize) -> f64 {
+        let w = self.weights[a] * self.noise_scale[a];
+        if w > 0.0 { 1.0 / (w * w) } else { 0.0 }
+    }
+
+    /// The informed axes.
+    pub fn informed(&self) -> impl Iterator<Item = usize> + '_ {
+        (0..6).filter(|a| self.axes[*a].informed)
     }
 
     /// Total duration covered by the fit points, s.

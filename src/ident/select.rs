@@ -1,15 +1,19 @@
 //! Model selection that cannot cheat: forward selection scored by contiguous-block
 //! cross-validation (each block predicted by a fit that never saw it), with
 //!
-//! * a gain threshold, relative and in units of the noise, so that nothing is added that does not
-//!   beat the noise on held-out data;
-//! * a jackknife t-test on linear coefficients and a sign / magnitude plausibility check;
-//! * generic terms (a constant torque, every generic signal on every axis) competing with the
-//!   named effects, so that a residual no named effect explains is not forced into one (a named
-//!   effect is preferred only when it explains at least [`NAMED_PREFERENCE`] of what the best
-//!   generic term explains);
-//! * after the selection, every named term is swapped for every alternative: one that explains
-//!   as much (within [`AMBIGUITY`]) is reported as indistinguishable on this data.
+//! * a score per residual axis, compared by its relative improvement (the Gaussian
+//!   log-likelihood with an unknown variance per axis), so that one axis far above its noise
+//!   does not make every other axis irrelevant; and a gain in units of the noise, so that
+//!   nothing is added that does not beat the noise on held-out data;
+//! * a jackknife t-test on linear coefficients, sign checks, and a physical bound: no effect
+//!   may need a force larger than the vehicle's thrust could hold;
+//! * generic terms (a constant force or torque, every generic signal on every axis) competing
+//!   with the named effects on equal terms: a name must explain more on held-out data than the
+//!   best generic term, at every step and once more at the end;
+//! * wind as its own step: a steady wind acting through the drag laws (a constant force plus a
+//!   velocity-dependent one), never an accelerometer bias;
+//! * afterwards every named term is swapped for every alternative ([`super::finish`]): one that
+//!   explains as much (within [`AMBIGUITY`]) is reported as indistinguishable on this data.
 //!
 //! Nonlinear parameters (a law's strength, a time constant, a ceiling height, the wind) are found
 //! by grid and golden-section (or Nelder-Mead) search on the fit to all data; their linear
@@ -17,83 +21,83 @@
 
 use std::collections::HashMap;
 
-use nalgebra::DVector;
-
-use super::candidates::{Library, Param, Term, TermColumns};
-use super::fit::{
-    BlockStats, Col, CrossValidation, block_stats, cross_validate, golden_section, jackknife,
-    nelder_mead, solve,
-};
+use super::candidates::{Library, Param, Term};
+use super::fit::{CrossValidation, jackknife};
 use super::residual::FitData;
+use super::scorer::{Model, Scorer, Selected};
 use crate::model::Vec3;
 
-/// Least relative reduction of the held-out sum of squares for a term to be added.
+/// Least relative reduction of the held-out sum of squares for a term to be added (on one axis,
+/// or spread over several).
 pub const MIN_RELATIVE_GAIN: f64 = 0.02;
-/// Least reduction per point and axis, in units of the noise variance.
+/// Least reduction per point and informed axis, in units of the noise variance.
 pub const MIN_GAIN_PER_AXIS_POINT: f64 = 0.005;
 /// Least |coefficient| / jackknife standard error.
 pub const MIN_T: f64 = 3.0;
-/// A named effect wins over a better generic term when it explains at least this fraction.
-pub const NAMED_PREFERENCE: f64 = 0.95;
 /// Two terms are indistinguishable when one explains at least this fraction of the other.
 pub const AMBIGUITY: f64 = 0.9;
 /// Most terms in a model.
 pub const MAX_TERMS: usize = 8;
-/// Golden-section steps after the grid of a nonlinear search (centre-only columns), and then
-/// with smoothed columns in a narrower bracket.
-const GOLDEN_STEPS: usize = 8;
-const REFINE_STEPS: usize = 7;
 /// Nonlinear laws refined with smoothed columns per selection step (the best screened ones).
 const REFINED_PER_STEP: usize = 4;
+/// Candidates checked per step, best first, before the selection stops.
+const CHECKED_PER_STEP: usize = 6;
 /// A nonlinear parameter this close to its search limit (fraction of the range, in the search
 /// coordinate) is not trusted: the optimum may lie outside.
 const EDGE: f64 = 0.01;
 
-/// A term in a model with its nonlinear parameters.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Selected {
-    pub term: Term,
-    pub theta: Vec<f64>,
-}
+/// Held-out weighted sum of squares of a model, per residual axis.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Score(pub [f64; 6]);
 
-/// A candidate model: terms and the wind estimate (used by the drag terms).
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct Model {
-    pub terms: Vec<Selected>,
-    pub wind_w: Option<Vec3>,
-}
-
-impl Model {
-    fn wind(&self) -> Vec3 {
-        self.wind_w.unwrap_or_else(Vec3::zeros)
+impl Score {
+    pub fn of(cv: &CrossValidation) -> Score {
+        Score(cv.sse_axes)
     }
 
-    fn has(&self, t: &Term) -> bool {
-        self.terms
-            .iter()
-            .any(|s| s.term == *t || s.term.excludes(t))
+    pub fn total(&self) -> f64 {
+        self.0.iter().sum()
     }
+}
 
-    fn without(&self, t: &Term) -> Model {
-        Model {
-            terms: self
-                .terms
-                .iter()
-                .filter(|s| s.term != *t)
-                .cloned()
-                .collect(),
-            wind_w: self.wind_w,
+/// The gain from `before` to `after`: the sum over informed axes of ln(SSE_before / SSE_after),
+/// i.e. twice the Gaussian log-likelihood gain per point with an unknown variance per axis.
+/// Each axis counts by its relative improvement, whatever its scale.
+pub fn log_gain(data: &FitData, before: &Score, after: &Score) -> f64 {
+    data.informed()
+        .map(|a| {
+            let floor = 1e-12 * before.0[a].max(1e-300);
+            (before.0[a].max(floor) / after.0[a].max(floor)).ln()
+        })
+        .sum()
+}
+
+/// The same gain in noise variances.
+pub fn noise_gain(data: &FitData, before: &Score, after: &Score) -> f64 {
+    data.informed()
+        .map(|a| (before.0[a] - after.0[a]) * data.noise_units(a))
+        .sum()
+}
+
+/// The thresholds a step must pass.
+#[derive(Clone, Copy, Debug)]
+struct Thresholds {
+    log_gain: f64,
+    noise_gain: f64,
+}
+
+impl Thresholds {
+    fn new(data: &FitData) -> Thresholds {
+        let informed = data.informed().count() as f64;
+        Thresholds {
+            log_gain: -(1.0 - MIN_RELATIVE_GAIN).ln(),
+            noise_gain: MIN_GAIN_PER_AXIS_POINT * data.len() as f64 * informed,
         }
     }
 
-    fn with(&self, s: Selected) -> Model {
-        let mut m = self.clone();
-        m.terms.push(s);
-        m
-    }
-
-    fn uses_wind(&self) -> bool {
-        self.terms.iter().any(|s| s.term.uses_wind())
+    fn passed_by(&self, data: &FitData, before: &Score, after: &Score) -> bool {
+        log_gain(data, before, after) >= self.log_gain
+            && noise_gain(data, before, after) >= self.noise_gain
     }
 }
 
@@ -109,6 +113,8 @@ pub struct FittedTerm {
     pub param_se: Vec<f64>,
     /// Increase of the held-out sum of squares (weighted) when the term is left out.
     pub heldout_gain: f64,
+    /// The same as a [`log_gain`].
+    pub log_gain: f64,
     /// Alternatives that explain the data as well (labels).
     pub ambiguous_with: Vec<String>,
 }
@@ -117,9 +123,11 @@ pub struct FittedTerm {
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Step {
     pub added: String,
-    /// Held-out sum of squares (noise units) before and after.
+    /// Held-out sum of squares (weighted) before and after.
     pub heldout_sse_before: f64,
     pub heldout_sse_after: f64,
+    /// Sum over informed axes of ln(SSE before / SSE after).
+    pub log_gain: f64,
 }
 
 /// The outcome of the selection.
@@ -147,560 +155,434 @@ pub struct Selection {
     pub heldout_sse_named: f64,
 }
 
-/// Scores models on one data set.
-struct Scorer<'a> {
-    lib: &'a Library<'a>,
-    data: &'a FitData<'a>,
-    y: Vec<[f64; 6]>,
-    cache: HashMap<(Term, Vec<u64>), TermColumns>,
-}
-
-/// Columns and fixed offset of a model, ready for the normal equations.
-struct Assembled {
-    cols: Vec<Col>,
-    /// (term index in the model, number of free columns)
-    spans: Vec<(usize, usize)>,
-    y: Vec<[f64; 6]>,
-}
-
-fn key(theta: &[f64], wind: &Vec3, uses_wind: bool) -> Vec<u64> {
-    let mut k: Vec<u64> = theta.iter().map(|x| x.to_bits()).collect();
-    if uses_wind {
-        k.extend(wind.iter().map(|x| x.to_bits()));
-    }
-    k
-}
-
-impl<'a> Scorer<'a> {
-    fn new(lib: &'a Library<'a>) -> Scorer<'a> {
-        let data = lib.data;
-        let y = data
-            .y
-            .iter()
-            .map(|v| std::array::from_fn(|a| v[a] * data.weights[a]))
-            .collect();
-        Scorer {
-            lib,
-            data,
-            y,
-            cache: HashMap::new(),
-        }
-    }
-
-    /// Columns of a term, cached for linear terms (their columns never change).
-    fn columns(&mut self, s: &Selected, wind: &Vec3) -> TermColumns {
-        let uses = s.term.uses_wind();
-        if !s.theta.is_empty() {
-            return self.lib.columns(&s.term, &s.theta, wind);
-        }
-        let k = (s.term, key(&s.theta, wind, uses));
-        if !self.lib.is_smoothed() {
-            return self.lib.columns(&s.term, &s.theta, wind);
-        }
-        if let Some(c) = self.cache.get(&k) {
-            return c.clone();
-        }
-        let c = self.lib.columns(&s.term, &s.theta, wind);
-        if !s.term.is_generic() && self.lib.is_smoothed() {
-            self.cache.insert(k, c.clone());
-        }
-        c
-    }
-
-    fn assemble(&mut self, m: &Model) -> Assembled {
-        let wind = m.wind();
-        let mut cols = Vec::new();
-        let mut spans = Vec::new();
-        let mut y = self.y.clone();
-        for (i, s) in m.terms.iter().enumerate() {
-            let c = self.columns(s, &wind);
-            if let Some(f) = &c.fixed {
-                f.subtract_from(&mut y, 1.0);
-            }
-            spans.push((i, c.free.len()));
-            cols.extend(c.free);
-        }
-        Assembled { cols, spans, y }
-    }
-
-    fn stats(&self, a: &Assembled) -> Vec<BlockStats> {
-        let refs: Vec<&Col> = a.cols.iter().collect();
-        block_stats(&refs, &a.y, &self.data.blocks)
-    }
-
-    fn cv(&mut self, m: &Model) -> (CrossValidation, Assembled) {
-        let a = self.assemble(m);
-        (cross_validate(&self.stats(&a)), a)
-    }
-
-    /// Fitted (not held-out) sum of squares of `m` over the blocks not in `skip`.
-    fn fitted(&mut self, m: &Model, skip: Option<usize>) -> f64 {
-        let a = self.assemble(m);
-        let stats = self.stats(&a);
-        let p = a.cols.len();
-        let mut xtx = nalgebra::DMatrix::zeros(p, p);
-        let mut xty = DVector::zeros(p);
-        let mut yty = 0.0;
-        for (b, s) in stats.iter().enumerate() {
-            if Some(b) == skip {
-                continue;
-            }
-            xtx += &s.xtx;
-            xty += &s.xty;
-            yty += s.yty;
-        }
-        let theta = solve(&xtx, &xty);
-        (yty - 2.0 * theta.dot(&xty) + theta.dot(&(&xtx * &theta))).max(0.0)
-    }
-
-    /// The base model's assembled columns and normal equations over all data, for searches
-    /// that add one term at many trial parameters.
-    fn base_fit(&mut self, base: &Model) -> BaseFit {
-        let a = self.assemble(base);
-        let all = 0..self.data.len();
-        let p = a.cols.len();
-        let mut xtx = nalgebra::DMatrix::zeros(p, p);
-        let mut xty = DVector::zeros(p);
-        for i in 0..p {
-            xty[i] = a.cols[i].dot_y(&a.y, all.clone());
-            for j in 0..=i {
-                let d = a.cols[i].dot(&a.cols[j], all.clone());
-                xtx[(i, j)] = d;
-                xtx[(j, i)] = d;
-            }
-        }
-        let yty =
-            a.y.iter()
-                .map(|v| v.iter().map(|x| x * x).sum::<f64>())
-                .sum();
-        BaseFit { a, xtx, xty, yty }
-    }
-
-    /// Fitted sum of squares of the base plus `term` at `theta`, over all data.
-    fn fitted_extended(&mut self, base: &BaseFit, term: Term, theta: &[f64], wind: &Vec3) -> f64 {
-        let c = self.lib.columns(&term, theta, wind);
-        let all = 0..self.data.len();
-        let (p, q) = (base.a.cols.len(), c.free.len());
-        let mut xtx = nalgebra::DMatrix::zeros(p + q, p + q);
-        xtx.view_mut((0, 0), (p, p)).copy_from(&base.xtx);
-        let mut xty = DVector::zeros(p + q);
-        xty.rows_mut(0, p).copy_from(&base.xty);
-        let mut yty = base.yty;
-        if let Some(o) = &c.fixed {
-            // y' = y - o: X^T y' = X^T y - X^T o, y'^T y' = y^T y - 2 y^T o + o^T o
-            for i in 0..p {
-                xty[i] -= base.a.cols[i].dot(o, all.clone());
-            }
-            yty += o.dot(o, all.clone()) - 2.0 * o.dot_y(&base.a.y, all.clone());
-        }
-        for (k, col) in c.free.iter().enumerate() {
-            let r = p + k;
-            for i in 0..p {
-                let d = col.dot(&base.a.cols[i], all.clone());
-                xtx[(r, i)] = d;
-                xtx[(i, r)] = d;
-            }
-            for (k2, col2) in c.free.iter().enumerate().take(k + 1) {
-                let d = col.dot(col2, all.clone());
-                xtx[(r, p + k2)] = d;
-                xtx[(p + k2, r)] = d;
-            }
-            xty[r] = col.dot_y(&base.a.y, all.clone())
-                - c.fixed.as_ref().map_or(0.0, |o| col.dot(o, all.clone()));
-        }
-        let t = solve(&xtx, &xty);
-        (yty - 2.0 * t.dot(&xty) + t.dot(&(&xtx * &t))).max(0.0)
-    }
-
-    /// Best nonlinear parameters of `term` added to `base` (grid, then golden section), fitted
-    /// on all blocks but `skip`. `around` narrows the search to a bracket about a known value.
-    fn profile(
-        &mut self,
-        base: &Model,
-        term: Term,
-        skip: Option<usize>,
-        around: Option<&[f64]>,
-    ) -> Vec<f64> {
-        let theta = match around {
-            Some(a) => a.to_vec(),
-            None => self.search(base, term),
-        };
-        self.refine_theta(base, term, skip, &theta, around.is_some())
-    }
-
-    /// The search coordinate of a term's first nonlinear parameter.
-    fn coordinate(&self, term: Term) -> Option<SearchAxis> {
-        let h = term.hyper(self.data).first().copied()?;
-        let to: fn(f64) -> f64 = if h.log { f64::ln } else { |x| x };
-        let from: fn(f64) -> f64 = if h.log { f64::exp } else { |x| x };
-        let (lo, hi) = (to(h.lo), to(h.hi));
-        Some(SearchAxis {
-            to,
-            from,
-            lo,
-            hi,
-            span: (hi - lo) / (h.grid.max(3) - 1) as f64,
-        })
-    }
-
-    /// Grid search of a term's nonlinear parameter on all data with centre-only columns
-    /// (cheap), then a few golden-section steps between the grid neighbours;
-    /// [`Scorer::refine_theta`] refines the best candidates with smoothed columns.
-    fn search(&mut self, base: &Model, term: Term) -> Vec<f64> {
-        let Some(SearchAxis {
-            from, lo, hi, span, ..
-        }) = self.coordinate(term)
-        else {
-            return Vec::new();
-        };
-        self.lib.set_smoothed(false);
-        let fit = self.base_fit(base);
-        let wind = base.wind();
-        let objective = |x: f64, me: &mut Scorer| me.fitted_extended(&fit, term, &[from(x)], &wind);
-        let grid: Vec<f64> = std::iter::successors(Some(lo), |x| Some(x + span))
-            .take_while(|x| *x <= hi + 0.5 * span)
-            .collect();
-        let values: Vec<f64> = grid.iter().map(|x| objective(*x, self)).collect();
-        let best = (0..grid.len())
-            .min_by(|a, b| values[*a].total_cmp(&values[*b]))
-            .unwrap_or(0);
-        let (a, b) = (
-            grid[best.saturating_sub(1)],
-            grid[(best + 1).min(grid.len() - 1)],
-        );
-        let (x, _) = golden_section(&mut |x| objective(x, self), a, b, GOLDEN_STEPS);
-        self.lib.set_smoothed(true);
-        vec![from(x)]
-    }
-
-    /// Golden-section refinement with smoothed columns in a bracket about `theta` (a quarter of
-    /// the grid spacing on each side after a search, a whole spacing when re-fitting), fitted on
-    /// all blocks but `skip`.
-    fn refine_theta(
-        &mut self,
-        base: &Model,
-        term: Term,
-        skip: Option<usize>,
-        theta: &[f64],
-        wide: bool,
-    ) -> Vec<f64> {
-        let (Some(axis), Some(c)) = (self.coordinate(term), theta.first()) else {
-            return theta.to_vec();
-        };
-        let SearchAxis {
-            to,
-            from,
-            lo,
-            hi,
-            span,
-        } = axis;
-        let objective = |x: f64, me: &mut Scorer| {
-            me.fitted(
-                &base.with(Selected {
-                    term,
-                    theta: vec![from(x)],
-                }),
-                skip,
-            )
-        };
-        let half = if wide { span } else { 0.25 * span };
-        let x = to(*c);
-        let (a, b) = ((x - half).max(lo), (x + half).min(hi));
-        let (x, _) = golden_section(&mut |x| objective(x, self), a, b, REFINE_STEPS);
-        vec![from(x)]
-    }
-
-    /// Best wind (north, west) for the drag terms of `m`, fitted on all blocks but `skip`.
-    fn profile_wind(&mut self, m: &Model, skip: Option<usize>, iterations: usize) -> Vec3 {
-        let start = m.wind();
-        let (best, _) = nelder_mead(
-            &mut |w| {
-                let mut trial = m.clone();
-                trial.wind_w = Some(Vec3::new(w[0], w[1], 0.0));
-                self.fitted(&trial, skip)
-            },
-            &[start.x, start.y],
-            if m.wind_w.is_some() { 0.1 } else { 2.0 },
-            iterations,
-        );
-        Vec3::new(best[0], best[1], 0.0)
-    }
-}
-
-/// The coordinate a nonlinear parameter is searched in (log or linear), with its range and
-/// grid spacing in that coordinate.
-struct SearchAxis {
-    to: fn(f64) -> f64,
-    from: fn(f64) -> f64,
-    lo: f64,
-    hi: f64,
-    span: f64,
-}
-
-/// A base model's assembled columns and normal equations over all data.
-struct BaseFit {
-    a: Assembled,
-    xtx: nalgebra::DMatrix<f64>,
-    xty: DVector<f64>,
-    yty: f64,
-}
-
 /// What a candidate step would give.
-struct Trial {
+pub(super) struct Trial {
+    pub model: Model,
+    pub label: String,
+    /// The term it adds (None when only the wind estimate changes).
+    pub term: Option<Term>,
+    /// Whether this step estimated the wind.
+    pub wind: bool,
+    pub score: Score,
+    pub cv: CrossValidation,
+    pub spans: Vec<(usize, usize)>,
+}
+
+/// The state of the forward selection.
+struct Search<'s, 'a> {
+    scorer: &'s mut Scorer<'a>,
     model: Model,
-    label: String,
-    term: Option<Term>,
-    sse: f64,
-    cv: CrossValidation,
-    assembled_spans: Vec<(usize, usize)>,
+    current: Score,
+    thresholds: Thresholds,
+    steps: Vec<Step>,
+    rejected: Vec<(String, String)>,
+    /// Gain of each term alone on the nominal model (for the ambiguity check).
+    solo_gain: HashMap<Term, f64>,
+    /// Gain of each nonlinear law at its last search (laws that never helped are not searched
+    /// again after the second step).
+    last_gain: HashMap<Term, f64>,
 }
 
 /// Runs the selection on the library's data.
 pub fn select(lib: &Library) -> Selection {
-    let data = lib.data;
     let mut scorer = Scorer::new(lib);
-    let points_axes = (data.len() * 6) as f64;
-    let mut model = Model::default();
-    let (nominal_cv, _) = scorer.cv(&model);
-    let heldout_sse_nominal = nominal_cv.sse;
-    let mut current = nominal_cv.sse;
-    let mut steps = Vec::new();
-    let mut rejected: Vec<(String, String)> = Vec::new();
-    let mut solo_gain: HashMap<Term, f64> = HashMap::new();
-    let mut last_gain: HashMap<Term, f64> = HashMap::new();
-    let terms = lib.terms();
-    let first_threshold = (MIN_RELATIVE_GAIN * current).max(MIN_GAIN_PER_AXIS_POINT * points_axes);
+    let nominal = Score::of(&scorer.cv(&Model::default()).0);
+    let mut search = Search {
+        thresholds: Thresholds::new(lib.data),
+        scorer: &mut scorer,
+        model: Model::default(),
+        current: nominal,
+        steps: Vec::new(),
+        rejected: Vec::new(),
+        solo_gain: HashMap::new(),
+        last_gain: HashMap::new(),
+    };
     for step in 0..MAX_TERMS {
-        let mut trials: Vec<Trial> = Vec::new();
-        let mut screened: Vec<(f64, Model)> = Vec::new();
-        for t in &terms {
-            if model.has(t) {
-                continue;
-            }
-            // nonlinear laws are searched at the first two steps (an effect masked by another
-            // shows once that one is in), later only if they helped at their last search
-            let searched = !t.hyper(data).is_empty();
-            if step > 1
-                && searched
-                && last_gain.get(t).copied().unwrap_or(0.0) < 0.25 * first_threshold
-            {
-                continue;
-            }
-            if searched {
-                // screen with centre-only columns; the best few are refined below
-                let theta = scorer.search(&model, *t);
-                let trial_model = model.with(Selected { term: *t, theta });
-                scorer.lib.set_smoothed(false);
-                let sse = scorer.cv(&trial_model).0.sse;
-                scorer.lib.set_smoothed(true);
-                screened.push((sse, trial_model));
-                if step == 0 {
-                    solo_gain.insert(*t, current - sse);
-                }
-                last_gain.insert(*t, current - sse);
-                continue;
-            }
-            let trial_model = model.with(Selected {
-                term: *t,
-                theta: Vec::new(),
-            });
-            let (cv, a) = scorer.cv(&trial_model);
-            tracing::debug!(step, term = %t.label(), heldout_sse = cv.sse, "candidate");
-            if step == 0 {
-                solo_gain.insert(*t, current - cv.sse);
-            }
-            last_gain.insert(*t, current - cv.sse);
-            trials.push(Trial {
-                label: t.label(),
-                term: Some(*t),
-                sse: cv.sse,
-                cv,
-                assembled_spans: a.spans,
-                model: trial_model,
-            });
-        }
-        // the best screened nonlinear laws: refined and scored with smoothed columns
-        screened.sort_by(|a, b| a.0.total_cmp(&b.0));
-        for (_, screened_model) in screened.into_iter().take(REFINED_PER_STEP) {
-            let Some(last) = screened_model.terms.last().cloned() else {
-                continue;
-            };
-            let theta = scorer.refine_theta(&model, last.term, None, &last.theta, false);
-            let trial_model = model.with(Selected {
-                term: last.term,
-                theta,
-            });
-            let (cv, a) = scorer.cv(&trial_model);
-            tracing::debug!(step, term = %last.term.label(), heldout_sse = cv.sse, "candidate");
-            if step == 0 {
-                solo_gain.insert(last.term, current - cv.sse);
-            }
-            last_gain.insert(last.term, current - cv.sse);
-            trials.push(Trial {
-                label: last.term.label(),
-                term: Some(last.term),
-                sse: cv.sse,
-                cv,
-                assembled_spans: a.spans,
-                model: trial_model,
-            });
-        }
-        if model.uses_wind() && model.wind_w.is_none() {
-            let mut trial_model = model.clone();
-            trial_model.wind_w = Some(scorer.profile_wind(&model, None, 60));
-            let (cv, a) = scorer.cv(&trial_model);
-            trials.push(Trial {
-                label: "wind".into(),
-                term: None,
-                sse: cv.sse,
-                cv,
-                assembled_spans: a.spans,
-                model: trial_model,
-            });
-        }
-        trials.sort_by(|a, b| a.sse.total_cmp(&b.sse));
-        let threshold = (MIN_RELATIVE_GAIN * current).max(MIN_GAIN_PER_AXIS_POINT * points_axes);
-        // prefer a named effect that explains nearly as much as a better generic term
-        if let Some(best) = trials.first()
-            && best.term.is_some_and(|t| t.is_generic())
-        {
-            let best_gain = current - best.sse;
-            if let Some(pos) = trials.iter().position(|t| {
-                !t.term.is_some_and(|x| x.is_generic())
-                    && current - t.sse >= NAMED_PREFERENCE * best_gain
-            }) {
-                let named = trials.remove(pos);
-                trials.insert(0, named);
-            }
-        }
-        let mut accepted = None;
-        for trial in trials.into_iter().take(6) {
-            let gain = current - trial.sse;
-            if gain < threshold {
-                break;
-            }
-            let verdict = check(lib, &trial)
-                .and_then(|()| nonlinear_significance(&mut scorer, &model, &trial));
-            match verdict {
-                Ok(()) => {
-                    accepted = Some(trial);
-                    break;
-                }
-                Err(why) => {
-                    if !rejected.iter().any(|(l, _)| *l == trial.label) {
-                        rejected.push((trial.label.clone(), why));
-                    }
-                }
-            }
-        }
-        let Some(trial) = accepted else { break };
-        steps.push(Step {
-            added: trial.label.clone(),
-            heldout_sse_before: current,
-            heldout_sse_after: trial.sse,
-        });
-        tracing::info!(step = step + 1, added = %trial.label, heldout_sse = trial.sse, "selection step");
-        model = refine(&mut scorer, trial.model);
-        current = scorer.cv(&model).0.sse;
+        let trials = search.trials(step);
+        let Some(trial) = search.first_acceptable(trials) else {
+            break;
+        };
+        search.accept(trial);
     }
     tracing::debug!("forward selection done");
-    let model = drop_offsets_of_generic_terms(&mut scorer, model, &mut rejected);
-    finish(
+    search.drop_offsets_of_generic_terms();
+    search.prune();
+    search.challenge_names_with_generic_terms();
+    let Search {
+        model,
+        steps,
+        rejected,
+        solo_gain,
+        ..
+    } = search;
+    super::finish::finish(
         lib,
         &mut scorer,
         model,
         steps,
         rejected,
         &solo_gain,
-        heldout_sse_nominal,
+        nominal.total(),
     )
 }
 
-/// A named term that is needed only for the mean of generic terms (e.g. a constant force that
-/// is the mean of a force growing with speed squared) is dropped: with the generic terms keeping
-/// their means the model explains as much without it.
-fn drop_offsets_of_generic_terms(
-    scorer: &mut Scorer,
-    mut model: Model,
-    rejected: &mut Vec<(String, String)>,
-) -> Model {
-    if !model
-        .terms
-        .iter()
-        .any(|s| matches!(s.term, Term::Generic(..)))
-    {
-        return model;
+impl Search<'_, '_> {
+    fn data(&self) -> &FitData<'_> {
+        self.scorer.data
     }
-    let with_means = |m: &Model| Model {
-        terms: m
-            .terms
-            .iter()
-            .map(|s| match s.term {
-                Term::Generic(sig, a) => Selected {
-                    term: Term::GenericWithMean(sig, a),
-                    theta: Vec::new(),
-                },
-                _ => s.clone(),
-            })
-            .collect(),
-        wind_w: m.wind_w,
-    };
-    let named: Vec<Term> = model
-        .terms
-        .iter()
-        .filter(|s| !s.term.is_generic())
-        .map(|s| s.term)
-        .collect();
-    for t in named {
-        let full = scorer.cv(&model).0.sse;
-        let without = scorer.cv(&with_means(&model.without(&t))).0.sse;
-        tracing::debug!(term = %t.label(), full, without, "offset check");
-        if without <= full * (1.0 + MIN_RELATIVE_GAIN) {
-            rejected.push((
-                t.label(),
-                "explained as well by the means of the generic terms (no named effect needed)"
-                    .into(),
-            ));
-            model = model.without(&t);
+
+    fn gain(&self, score: &Score) -> f64 {
+        log_gain(self.scorer.data, &self.current, score)
+    }
+
+    fn trial(&mut self, model: Model, term: Option<Term>, label: String, wind: bool) -> Trial {
+        let (cv, a) = self.scorer.cv(&model);
+        Trial {
+            score: Score::of(&cv),
+            model,
+            label,
+            term,
+            wind,
+            cv,
+            spans: a.spans,
         }
     }
-    model
+
+    fn remember(&mut self, step: usize, term: Term, score: &Score) {
+        let g = self.gain(score);
+        if step == 0 {
+            self.solo_gain.insert(term, g);
+        }
+        self.last_gain.insert(term, g);
+    }
+
+    /// Every candidate step from the current model, best first.
+    fn trials(&mut self, step: usize) -> Vec<Trial> {
+        let mut trials = Vec::new();
+        let mut screened: Vec<(f64, Model)> = Vec::new();
+        let terms = self.scorer.lib.terms();
+        for t in &terms {
+            if self.model.has(t) {
+                continue;
+            }
+            let searched = !t.hyper(self.data()).is_empty();
+            if !searched {
+                let trial = self.trial(
+                    self.model.with(Selected {
+                        term: *t,
+                        theta: Vec::new(),
+                    }),
+                    Some(*t),
+                    t.label(),
+                    false,
+                );
+                tracing::debug!(step, term = %t.label(), gain = self.gain(&trial.score), "candidate");
+                self.remember(step, *t, &trial.score);
+                trials.push(trial);
+                continue;
+            }
+            // nonlinear laws are searched at the first two steps (an effect masked by another
+            // shows once that one is in), later only if they helped at their last search
+            if step > 1
+                && self.last_gain.get(t).copied().unwrap_or(0.0) < 0.25 * self.thresholds.log_gain
+            {
+                continue;
+            }
+            // screen with centre-only columns; the best few are refined below
+            let theta = self.scorer.search(&self.model, *t);
+            let screened_model = self.model.with(Selected { term: *t, theta });
+            self.scorer.lib.set_smoothed(false);
+            let score = Score::of(&self.scorer.cv(&screened_model).0);
+            self.scorer.lib.set_smoothed(true);
+            self.remember(step, *t, &score);
+            screened.push((self.gain(&score), screened_model));
+        }
+        screened.sort_by(|a, b| b.0.total_cmp(&a.0));
+        for (_, screened_model) in screened.into_iter().take(REFINED_PER_STEP) {
+            let Some(last) = screened_model.terms.last().cloned() else {
+                continue;
+            };
+            let theta = self
+                .scorer
+                .refine_theta(&self.model, last.term, None, &last.theta, false);
+            let trial = self.trial(
+                self.model.with(Selected {
+                    term: last.term,
+                    theta,
+                }),
+                Some(last.term),
+                last.term.label(),
+                false,
+            );
+            tracing::debug!(step, term = %last.term.label(), gain = self.gain(&trial.score), "candidate");
+            self.remember(step, last.term, &trial.score);
+            trials.push(trial);
+        }
+        trials.extend(self.wind_trials());
+        trials.sort_by(|a, b| self.gain(&b.score).total_cmp(&self.gain(&a.score)));
+        trials
+    }
+
+    /// A steady wind acting through a drag law: for rotor drag (linear in the air velocity) the
+    /// wind enters linearly, k col(v - w) = k col(v) - (k w) . d col / d v, and is estimated with
+    /// its held-out score in one least-squares fit; for body drag it is searched from that
+    /// estimate. A model that already holds a drag law without wind gets the wind alone.
+    fn wind_trials(&mut self) -> Vec<Trial> {
+        if self.model.wind_w.is_some() {
+            return Vec::new();
+        }
+        let mut out = Vec::new();
+        if self.model.uses_wind() {
+            let mut m = self.model.clone();
+            m.wind_w = Some(self.scorer.profile_wind(&self.model, None, 60, None));
+            out.push(self.trial(m, None, "wind".into(), true));
+        }
+        let mut linear_wind = None;
+        if !self.model.has(&Term::RotorDrag) {
+            let base = self.model.with(Selected {
+                term: Term::RotorDrag,
+                theta: Vec::new(),
+            });
+            let (cv, spans) = self.scorer.cv_with_wind_columns(&base, Term::RotorDrag);
+            let p = cv.theta.len();
+            let k = cv.theta[p - 3];
+            let wind = Vec3::new(cv.theta[p - 2] / k, cv.theta[p - 1] / k, 0.0);
+            if wind.iter().all(|x| x.is_finite()) {
+                linear_wind = Some(wind);
+                let mut m = base;
+                m.wind_w = Some(wind);
+                out.push(Trial {
+                    score: Score::of(&cv),
+                    model: m,
+                    label: "wind + rotor_drag".into(),
+                    term: Some(Term::RotorDrag),
+                    wind: true,
+                    cv,
+                    spans,
+                });
+            }
+        }
+        if !self.model.has(&Term::BodyDrag) {
+            let base = self.model.with(Selected {
+                term: Term::BodyDrag,
+                theta: Vec::new(),
+            });
+            let mut m = base.clone();
+            m.wind_w = Some(self.scorer.profile_wind(&base, None, 60, linear_wind));
+            out.push(self.trial(m, Some(Term::BodyDrag), "wind + body_drag".into(), true));
+        }
+        out
+    }
+
+    /// The best trial that passes the thresholds and the checks, recording why others failed.
+    fn first_acceptable(&mut self, trials: Vec<Trial>) -> Option<Trial> {
+        for trial in trials.into_iter().take(CHECKED_PER_STEP) {
+            if !self
+                .thresholds
+                .passed_by(self.scorer.data, &self.current, &trial.score)
+            {
+                return None;
+            }
+            let verdict = check(self.scorer, &trial)
+                .and_then(|()| nonlinear_significance(self.scorer, &self.model, &trial));
+            match verdict {
+                Ok(()) => return Some(trial),
+                Err(why) => {
+                    if !self.rejected.iter().any(|(l, _)| *l == trial.label) {
+                        self.rejected.push((trial.label.clone(), why));
+                    }
+                }
+            }
+        }
+        None
+    }
+
+    fn accept(&mut self, trial: Trial) {
+        let score = trial.score;
+        self.steps.push(Step {
+            added: trial.label.clone(),
+            heldout_sse_before: self.current.total(),
+            heldout_sse_after: score.total(),
+            log_gain: self.gain(&score),
+        });
+        tracing::info!(step = self.steps.len(), added = %trial.label, gain = self.gain(&score), "selection step");
+        self.model = refine(self.scorer, trial.model);
+        self.current = Score::of(&self.scorer.cv(&self.model).0);
+    }
+
+    /// A named term that is needed only for the mean of generic terms (e.g. a constant force
+    /// that is the mean of a force growing with speed squared) is dropped: with the generic terms
+    /// keeping their means the model explains as much without it.
+    fn drop_offsets_of_generic_terms(&mut self) {
+        if !self
+            .model
+            .terms
+            .iter()
+            .any(|s| matches!(s.term, Term::Generic(..)))
+        {
+            return;
+        }
+        let with_means = |m: &Model| Model {
+            terms: m
+                .terms
+                .iter()
+                .map(|s| match s.term {
+                    Term::Generic(sig, a) => Selected {
+                        term: Term::GenericWithMean(sig, a),
+                        theta: Vec::new(),
+                    },
+                    _ => s.clone(),
+                })
+                .collect(),
+            wind_w: m.wind_w,
+        };
+        for t in self.named_terms() {
+            let without = with_means(&self.model.without(&t));
+            let without = Score::of(&self.scorer.cv(&without).0);
+            let full = Score::of(&self.scorer.cv(&self.model).0);
+            if log_gain(self.scorer.data, &without, &full) < self.thresholds.log_gain {
+                self.reject(
+                    t,
+                    "explained as well by the means of the generic terms (no named effect needed)",
+                );
+            }
+        }
+    }
+
+    /// Backward elimination: a term whose removal no longer costs what a step must gain (a
+    /// generic term made redundant by a later named effect, say) is dropped.
+    fn prune(&mut self) {
+        let mut changed = true;
+        while changed {
+            changed = false;
+            let full = Score::of(&self.scorer.cv(&self.model).0);
+            let mut order: Vec<Term> = self.model.terms.iter().map(|s| s.term).collect();
+            order.sort_by_key(|t| !t.is_generic()); // generic terms first
+            for t in order {
+                let without = Score::of(&self.scorer.cv(&self.model.without(&t)).0);
+                if !self.thresholds.passed_by(self.scorer.data, &without, &full) {
+                    self.reject(t, "redundant once the other terms are in");
+                    changed = true;
+                    break;
+                }
+            }
+        }
+        self.current = Score::of(&self.scorer.cv(&self.model).0);
+    }
+
+    /// A name must win on held-out data against the best generic term: each named term is
+    /// swapped for every generic term, and one that explains at least as much replaces it.
+    fn challenge_names_with_generic_terms(&mut self) {
+        let generic: Vec<Term> = self
+            .scorer
+            .lib
+            .terms()
+            .into_iter()
+            .filter(Term::is_generic)
+            .collect();
+        for t in self.named_terms() {
+            let reduced = self.model.without(&t);
+            let base = Score::of(&self.scorer.cv(&reduced).0);
+            let named = log_gain(self.scorer.data, &base, &self.current);
+            let mut best: Option<(f64, Term)> = None;
+            for g in &generic {
+                if reduced.has(g) {
+                    continue;
+                }
+                let m = reduced.with(Selected {
+                    term: *g,
+                    theta: Vec::new(),
+                });
+                let gain = log_gain(
+                    self.scorer.data,
+                    &base,
+                    &Score::of(&self.scorer.cv(&m).0),
+                );
+                if best.is_none_or(|(b, _)| gain > b) {
+                    best = Some((gain, *g));
+                }
+            }
+            if let Some((gain, g)) = best
+                && gain >= named
+            {
+                self.rejected.push((
+                    t.label(),
+                    format!(
+                        "a generic term explains as much on held-out data ({}): no name is supported",
+                        g.label()
+                    ),
+                ));
+                self.model = reduced.with(Selected {
+                    term: g,
+                    theta: Vec::new(),
+                });
+                if !self.model.uses_wind() {
+                    self.model.wind_w = None;
+                }
+                self.current = Score::of(&self.scorer.cv(&self.model).0);
+            }
+        }
+    }
+
+    fn named_terms(&self) -> Vec<Term> {
+        self.model
+            .terms
+            .iter()
+            .filter(|s| !s.term.is_generic())
+            .map(|s| s.term)
+            .collect()
+    }
+
+    fn reject(&mut self, t: Term, why: &str) {
+        tracing::debug!(term = %t.label(), why, "dropped");
+        self.rejected.push((t.label(), why.into()));
+        self.model = self.model.without(&t);
+        if !self.model.uses_wind() {
+            self.model.wind_w = None;
+        }
+    }
 }
 
-/// Significance and plausibility of the term a trial adds.
-fn check(lib: &Library, trial: &Trial) -> Result<(), String> {
-    let Some(term) = trial.term else {
-        let w = trial.model.wind();
-        return if w.norm() <= 20.0 {
-            Ok(())
-        } else {
-            Err(format!("wind {:.1} m/s is implausible", w.norm()))
-        };
-    };
-    let (index, count) = *trial.assembled_spans.last().unwrap_or(&(0, 0));
-    let _ = index;
-    let offset: usize = trial.assembled_spans[..trial.assembled_spans.len().saturating_sub(1)]
+/// The added term's coefficients in a trial (its span is the last).
+fn added_coefficients(trial: &Trial) -> (usize, Vec<f64>) {
+    let count = trial.spans.last().map_or(0, |s| s.1);
+    let offset: usize = trial.spans[..trial.spans.len().saturating_sub(1)]
         .iter()
         .map(|s| s.1)
         .sum();
-    let coef: Vec<f64> = (offset..offset + count)
-        .map(|i| trial.cv.theta[i])
-        .collect();
-    if count > 0 {
+    (
+        offset,
+        (offset..offset + count).map(|i| trial.cv.theta[i]).collect(),
+    )
+}
+
+/// Significance and plausibility of the term a trial adds.
+fn check(scorer: &mut Scorer, trial: &Trial) -> Result<(), String> {
+    let lib = scorer.lib;
+    let Some(term) = trial.term else {
+        return within_thrust(scorer, trial);
+    };
+    if term.is_generic() {
+        return Ok(());
+    }
+    let (offset, coef) = added_coefficients(trial);
+    if !coef.is_empty() {
         let se = trial.cv.std_errors();
-        let t = (0..count)
-            .map(|k| (coef[k] / se[offset + k].max(1e-300)).abs())
+        let t = coef
+            .iter()
+            .enumerate()
+            .map(|(k, c)| (c / se[offset + k].max(1e-300)).abs())
             .fold(0.0, f64::max);
         if t < MIN_T {
             return Err(format!("not significant: |t| = {t:.1} < {MIN_T}"));
         }
     }
-    let theta = &trial
+    let theta = trial
         .model
         .terms
         .last()
         .map_or(Vec::new(), |s| s.theta.clone());
-    for (h, x) in term.hyper(lib.data).iter().zip(theta) {
+    for (h, x) in term.hyper(lib.data).iter().zip(&theta) {
         let to = |v: f64| if h.log { v.ln() } else { v };
         let at = (to(*x) - to(h.lo)) / (to(h.hi) - to(h.lo));
         if !(EDGE..=1.0 - EDGE).contains(&at) {
@@ -710,8 +592,49 @@ fn check(lib: &Library, trial: &Trial) -> Result<(), String> {
             ));
         }
     }
-    let params = lib.parameters(&term, &coef, theta);
-    lib.plausible(&term, &params)
+    let params = lib.parameters(&term, &coef, &theta);
+    lib.plausible(&term, &params)?;
+    within_thrust(scorer, trial)
+}
+
+/// The physical bound of every effect: the force it adds at any fit point must be one the
+/// vehicle's rotors could have held (no more than the largest total thrust in the logs).
+fn within_thrust(scorer: &mut Scorer, trial: &Trial) -> Result<(), String> {
+    let Some(last) = trial.model.terms.last() else {
+        return Ok(());
+    };
+    let wind = trial.model.wind();
+    let cols = scorer.columns(last, &wind);
+    let (_, coef) = added_coefficients(trial);
+    let data = scorer.data;
+    let w = data.weights;
+    let mut largest: f64 = 0.0;
+    for p in 0..data.len() {
+        let mut f = Vec3::zeros();
+        for a in 0..3 {
+            if w[a] == 0.0 {
+                continue;
+            }
+            let mut v = cols.fixed.as_ref().map_or(0.0, |c| c.at(p, a));
+            for (c, k) in cols.free.iter().zip(&coef) {
+                v += c.at(p, a) * k;
+            }
+            f[a] = v / w[a];
+        }
+        largest = largest.max(f.norm());
+    }
+    let capacity = scorer.lib.thrust_capacity_n();
+    if largest > capacity {
+        let what = if trial.wind {
+            format!(" (wind {:.1} m/s)", wind.norm())
+        } else {
+            String::new()
+        };
+        return Err(format!(
+            "needs a force of {largest:.1} N{what}, more than the rotors ever gave in these logs ({capacity:.1} N)"
+        ));
+    }
+    Ok(())
 }
 
 /// The size of a law set by its nonlinear parameter, zero when the effect vanishes (for the
@@ -740,7 +663,7 @@ fn nonlinear_significance(scorer: &mut Scorer, base: &Model, trial: &Trial) -> R
     let Some(size) = effect_size(&last.term, &last.theta) else {
         return Ok(());
     };
-    if trial.assembled_spans.last().is_some_and(|s| s.1 > 0) {
+    if trial.spans.last().is_some_and(|s| s.1 > 0) {
         return Ok(()); // its linear coefficient was tested already
     }
     let folds: Vec<Vec<f64>> = (0..scorer.data.blocks.len())
@@ -769,197 +692,12 @@ fn refine(scorer: &mut Scorer, mut model: Model) -> Model {
         model.terms[i].theta = theta;
     }
     if model.wind_w.is_some() {
-        model.wind_w = Some(scorer.profile_wind(&model, None, 30));
+        model.wind_w = Some(scorer.profile_wind(&model, None, 30, None));
     }
     model
 }
 
-fn unweighted(p: &[f64; 6], w: &[f64; 6]) -> [f64; 6] {
-    std::array::from_fn(|a| p[a] / w[a])
-}
-
-/// Fits the final model, splits named and generic terms, checks ambiguity and collinearity.
-fn finish(
-    lib: &Library,
-    scorer: &mut Scorer,
-    model: Model,
-    steps: Vec<Step>,
-    rejected: Vec<(String, String)>,
-    solo_gain: &HashMap<Term, f64>,
-    heldout_sse_nominal: f64,
-) -> Selection {
-    let data = lib.data;
-    let (full_cv, _) = scorer.cv(&model);
-    let named_model = Model {
-        terms: model
-            .terms
-            .iter()
-            .filter(|s| !s.term.is_generic())
-            .cloned()
-            .collect(),
-        wind_w: model.wind_w,
-    };
-    let (cv, assembled) = scorer.cv(&named_model);
-    let se = cv.std_errors();
-    let mut fitted = Vec::new();
-    let mut offset = 0;
-    let mut contributions = Vec::new();
-    for (i, s) in named_model.terms.iter().enumerate() {
-        let count = assembled.spans[i].1;
-        let coef: Vec<f64> = (offset..offset + count).map(|j| cv.theta[j]).collect();
-        let coef_se: Vec<f64> = (offset..offset + count).map(|j| se[j]).collect();
-        // jackknife of the physical parameters: fold coefficients, nonlinear parameters re-found
-        let mut fold_params = Vec::new();
-        for (b, fold) in cv.fold_theta.iter().enumerate() {
-            let c: Vec<f64> = (offset..offset + count).map(|j| fold[j]).collect();
-            let theta = if s.theta.is_empty() {
-                Vec::new()
-            } else {
-                scorer.profile(
-                    &named_model.without(&s.term),
-                    s.term,
-                    Some(b),
-                    Some(&s.theta),
-                )
-            };
-            fold_params.push(
-                lib.parameters(&s.term, &c, &theta)
-                    .iter()
-                    .map(|p| p.value)
-                    .collect(),
-            );
-        }
-        let params = lib.parameters(&s.term, &coef, &s.theta);
-        let param_se = jackknife(&fold_params);
-        let without = scorer.cv(&named_model.without(&s.term)).0.sse;
-        let cols = scorer.columns(s, &named_model.wind());
-        let mut contribution = vec![[0.0; 6]; data.len()];
-        for (k, col) in cols.free.iter().enumerate() {
-            col.subtract_from(&mut contribution, -coef[k]);
-        }
-        if let Some(f) = &cols.fixed {
-            f.subtract_from(&mut contribution, -1.0);
-        }
-        contributions.push(
-            contribution
-                .iter()
-                .map(|p| unweighted(p, &data.weights))
-                .collect(),
-        );
-        fitted.push(FittedTerm {
-            term: s.term,
-            theta: s.theta.clone(),
-            coef,
-            coef_se,
-            params,
-            param_se,
-            heldout_gain: without - cv.sse,
-            ambiguous_with: Vec::new(),
-        });
-        offset += count;
-    }
-    tracing::debug!("final fit and jackknife done");
-    // ambiguity: an alternative that explains (almost) as much in place of the term
-    let terms = lib.terms();
-    for f in fitted.iter_mut() {
-        let reduced = named_model.without(&f.term);
-        let base = scorer.cv(&reduced).0.sse;
-        let own = solo_gain.get(&f.term).copied().unwrap_or(f.heldout_gain);
-        for d in &terms {
-            if *d == f.term || reduced.has(d) || d.excludes(&f.term) {
-                continue;
-            }
-            if solo_gain.get(d).copied().unwrap_or(0.0) < 0.5 * own {
-                continue;
-            }
-            let theta = scorer.profile(&reduced, *d, None, None);
-            let swapped = scorer.cv(&reduced.with(Selected { term: *d, theta })).0.sse;
-            if base - swapped >= AMBIGUITY * f.heldout_gain {
-                f.ambiguous_with.push(d.label());
-            }
-        }
-    }
-    tracing::debug!("ambiguity checks done");
-    // collinearity among the selected columns
-    let mut collinear = Vec::new();
-    let labels: Vec<String> = named_model
-        .terms
-        .iter()
-        .enumerate()
-        .flat_map(|(i, s)| std::iter::repeat_n(s.term.label(), assembled.spans[i].1))
-        .collect();
-    let all = 0..data.len();
-    for i in 0..assembled.cols.len() {
-        for j in 0..i {
-            let (a, b) = (&assembled.cols[i], &assembled.cols[j]);
-            let cos = a.dot(b, all.clone())
-                / (a.dot(a, all.clone()) * b.dot(b, all.clone()))
-                    .sqrt()
-                    .max(1e-300);
-            if cos.abs() > 0.95 && labels[i] != labels[j] {
-                collinear.push((labels[i].clone(), labels[j].clone(), cos.abs()));
-            }
-        }
-    }
-    // held-out and fitted predictions of the named model
-    let mut heldout = vec![[0.0; 6]; data.len()];
-    let mut fitted_prediction = vec![[0.0; 6]; data.len()];
-    for (b, r) in data.blocks.iter().enumerate() {
-        for p in r.clone() {
-            let mut v = [0.0; 6];
-            let mut f = [0.0; 6];
-            for a in 0..6 {
-                // prediction = y (weighted) - (y - fixed - X theta): fixed offsets are in y_eff
-                let fixed = scorer.y[p][a] - assembled.y[p][a];
-                let mut x = fixed;
-                let mut xf = fixed;
-                for (k, col) in assembled.cols.iter().enumerate() {
-                    x += col.at(p, a) * cv.fold_theta[b][k];
-                    xf += col.at(p, a) * cv.theta[k];
-                }
-                v[a] = x;
-                f[a] = xf;
-            }
-            heldout[p] = unweighted(&v, &data.weights);
-            fitted_prediction[p] = unweighted(&f, &data.weights);
-        }
-    }
-    let generic = model
-        .terms
-        .iter()
-        .filter(|s| s.term.is_generic())
-        .map(|s| FittedTerm {
-            term: s.term,
-            theta: Vec::new(),
-            coef: Vec::new(),
-            coef_se: Vec::new(),
-            params: Vec::new(),
-            param_se: Vec::new(),
-            heldout_gain: scorer.cv(&model.without(&s.term)).0.sse - full_cv.sse,
-            ambiguous_with: Vec::new(),
-        })
-        .collect();
-    let wind = named_model.wind_w.map(|w| {
-        let folds: Vec<Vec<f64>> = (0..data.blocks.len())
-            .map(|b| {
-                let v = scorer.profile_wind(&named_model, Some(b), 25);
-                vec![v.x, v.y]
-            })
-            .collect();
-        let se = jackknife(&folds);
-        (w, Vec3::new(se[0], se[1], 0.0))
-    });
-    Selection {
-        named: fitted,
-        generic,
-        wind,
-        steps,
-        rejected,
-        collinear,
-        heldout_prediction: heldout,
-        fitted_prediction,
-        contributions,
-        heldout_sse_nominal,
-        heldout_sse_named: cv.sse,
-    }
+/// A weighted value back in physical units (0 on axes that are not fitted).
+pub(super) fn unweighted(p: &[f64; 6], w: &[f64; 6]) -> [f64; 6] {
+    std::array::from_fn(|a| if w[a] > 0.0 { p[a] / w[a] } else { 0.0 })
 }

@@ -53,9 +53,10 @@ pub struct FitData<'a> {
     pub block_spans: Vec<BlockSpan>,
     /// Residual wrench at each point, physical units.
     pub y: Vec<[f64; 6]>,
-    /// Fit weight per axis: 1 / the nominal residual's RMS (floored at the noise), so that every
-    /// informed axis counts alike however far it is above its noise; 0 on axes the log cannot
-    /// inform (see [`AxisInformation`]).
+    /// Fit weight per axis: 1 / the noise scale (the fit works in units of noise, the efficient
+    /// weighting once the model is right), 0 on axes the log cannot inform (see
+    /// [`AxisInformation`]). Selection decisions compare each axis by its relative gain, so a
+    /// loud axis does not drown the others.
     pub weights: [f64; 6],
     /// Noise scale of each axis (N, N m): the residual's noise, floored.
     pub noise_scale: [f64; 6],
@@ -278,13 +279,8 @@ impl<'a> FitData<'a> {
             noise.residual[a].max(floor)
         });
         let axes = axis_information(&model_tau, &measured_taus, &noise_scale);
-        let weights = std::array::from_fn(|a| {
-            if !axes[a].informed {
-                return 0.0;
-            }
-            let rms = (y.iter().map(|v| v[a] * v[a]).sum::<f64>() / y.len().max(1) as f64).sqrt();
-            1.0 / rms.max(noise_scale[a])
-        });
+        let weights =
+            std::array::from_fn(|a| if axes[a].informed { 1.0 / noise_scale[a] } else { 0.0 });
         let (blocks, block_spans) = make_blocks(signals, &points, layout.blocks);
         FitData {
             signals,

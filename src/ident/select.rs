@@ -27,11 +27,14 @@ use super::residual::FitData;
 use super::scorer::{Model, Scorer, Selected};
 use crate::model::Vec3;
 
-/// Least relative reduction of the held-out sum of squares for a term to be added (on one axis,
-/// or spread over several).
+/// Least relative reduction of the held-out sum of squares of the axis that gains most, for a
+/// term to be added.
 pub const MIN_RELATIVE_GAIN: f64 = 0.02;
 /// Least reduction per point and informed axis, in units of the noise variance.
 pub const MIN_GAIN_PER_AXIS_POINT: f64 = 0.005;
+/// Generic terms are many (every signal on every axis): the best of them must beat the noise
+/// by this factor more before the residual is said to follow it.
+pub const GENERIC_NOISE_FACTOR: f64 = 2.0;
 /// Least |coefficient| / jackknife standard error.
 pub const MIN_T: f64 = 3.0;
 /// Two terms are indistinguishable when one explains at least this fraction of the other.
@@ -72,6 +75,16 @@ pub fn log_gain(data: &FitData, before: &Score, after: &Score) -> f64 {
         .sum()
 }
 
+/// The largest ln(SSE_before / SSE_after) of one informed axis.
+pub fn best_axis_gain(data: &FitData, before: &Score, after: &Score) -> f64 {
+    data.informed()
+        .map(|a| {
+            let floor = 1e-12 * before.0[a].max(1e-300);
+            (before.0[a].max(floor) / after.0[a].max(floor)).ln()
+        })
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
 /// The same gain in noise variances.
 pub fn noise_gain(data: &FitData, before: &Score, after: &Score) -> f64 {
     data.informed()
@@ -95,8 +108,10 @@ impl Thresholds {
         }
     }
 
+    /// At least [`MIN_RELATIVE_GAIN`] on the axis that gains most, and the noise threshold
+    /// over all axes.
     fn passed_by(&self, data: &FitData, before: &Score, after: &Score) -> bool {
-        log_gain(data, before, after) >= self.log_gain
+        best_axis_gain(data, before, after) >= self.log_gain
             && noise_gain(data, before, after) >= self.noise_gain
     }
 }
@@ -377,9 +392,15 @@ impl Search<'_, '_> {
     /// The best trial that passes the thresholds and the checks, recording why others failed.
     fn first_acceptable(&mut self, trials: Vec<Trial>) -> Option<Trial> {
         for trial in trials.into_iter().take(CHECKED_PER_STEP) {
-            if !self
-                .thresholds
-                .passed_by(self.scorer.data, &self.current, &trial.score)
+            let data = self.scorer.data;
+            if !self.thresholds.passed_by(data, &self.current, &trial.score) {
+                return None;
+            }
+            // a generic term that explains most but not clearly enough stops the selection: a
+            // name below it would be a name for less than an unnamed signal explains
+            if trial.term.is_some_and(|t| t.is_generic())
+                && noise_gain(data, &self.current, &trial.score)
+                    < GENERIC_NOISE_FACTOR * self.thresholds.noise_gain
             {
                 return None;
             }
@@ -556,8 +577,40 @@ fn added_coefficients(trial: &Trial) -> (usize, Vec<f64>) {
     )
 }
 
+/// A wind must earn its place: the same model in calm air must explain clearly less.
+fn wind_needed(scorer: &mut Scorer, trial: &Trial) -> Result<(), String> {
+    if !trial.wind {
+        return Ok(());
+    }
+    let mut calm = trial.model.clone();
+    calm.wind_w = None;
+    let calm_score = Score::of(&scorer.cv(&calm).0);
+    let t = Thresholds::new(scorer.data);
+    let wind = trial.model.wind();
+    if !t.passed_by(scorer.data, &calm_score, &trial.score) {
+        return Err(format!(
+            "the wind ({:.2} m/s) explains no more than the same drag in calm air",
+            wind.norm()
+        ));
+    }
+    // its size against its jackknife standard error (the wind re-fitted without each block)
+    let along = wind / wind.norm().max(1e-12);
+    let folds: Vec<Vec<f64>> = (0..scorer.data.blocks.len())
+        .map(|b| vec![scorer.profile_wind(&trial.model, Some(b), 25, Some(wind)).dot(&along)])
+        .collect();
+    let t_wind = wind.norm() / jackknife(&folds)[0].max(1e-300);
+    if t_wind < MIN_T {
+        return Err(format!(
+            "the wind ({:.2} m/s) is not significant: |t| = {t_wind:.1} < {MIN_T}",
+            wind.norm()
+        ));
+    }
+    Ok(())
+}
+
 /// Significance and plausibility of the term a trial adds.
 fn check(scorer: &mut Scorer, trial: &Trial) -> Result<(), String> {
+    wind_needed(scorer, trial)?;
     let lib = scorer.lib;
     let Some(term) = trial.term else {
         return within_thrust(scorer, trial);

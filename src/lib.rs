@@ -7,7 +7,8 @@
 //! ## Frames and units
 //! * World frame **W**: x North, y West, z Up (the thesis frame, z up). Body frame **B**: x
 //!   Forward, y Left, z Up. MAVLink's NED and FRD are reached from W and B by
-//!   M = diag(1, -1, -1); that conversion exists only at the MAVLink boundary.
+//!   M = diag(1, -1, -1); that conversion is written once, in [`frames`], and used only at the
+//!   MAVLink and PX4 ULog boundaries.
 //! * SI units everywhere. `omega_sq` is the squared rotor speed Omega = w^2 of eq. 2.8, in
 //!   (rad/s)^2; rotor speeds w are in rad/s; tilts alpha in rad.
 //! * Time is [`time::SimTime`], integer nanoseconds. Nothing in the core reads the wall clock.
@@ -36,12 +37,14 @@
 //! `config` -> `model` (pure equations) -> `physics` (truth) and `control` (the thesis controller,
 //! which sees only `msg::StateEstimate`) -> `sim` (lockstep loop, telemetry) -> `log`, `plot`.
 //! `autopilot` (modes, missions, offboard; sans-IO) drives a `SimVehicle`; `link` speaks MAVLink
-//! over UDP and is the only module that knows NED/FRD (`link::convert`).
+//! over UDP; `frames` holds the one NED/FRD <-> W/B conversion, used by `link::convert` and
+//! the PX4 ULog reader `log::ulog`.
 
 pub mod autopilot;
 pub mod bench;
 pub mod config;
 pub mod control;
+pub mod frames;
 pub mod ident;
 pub mod link;
 pub mod log;

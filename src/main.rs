@@ -99,7 +99,8 @@ enum Command {
     /// Find what the nominal model misses in flight logs, name the effect, fit it, and write
     /// report.json, report.md, figures and identified.toml (see docs/identify.md).
     Identify {
-        /// A flight log (format ../shared/flight-log.md); repeat for several.
+        /// A flight log (format ../shared/flight-log.md) or a PX4 ULog (.ulg, told by its magic
+        /// bytes; see docs/identify.md "PX4 ULog"); repeat for several.
         #[arg(long = "log", required = true)]
         logs: Vec<PathBuf>,
         /// The vehicle file ([vehicle] section, overlaid on the embedded thesis hexarotor).
@@ -191,12 +192,23 @@ fn identify(
     setup: &str,
 ) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
     let vehicle = config::load(&[vehicle])?.vehicle;
-    let logs = logs
-        .iter()
-        .map(|p| tiltsim::log::FlightLog::read(p))
-        .collect::<Result<Vec<_>, _>>()?;
+    let (logs, ulog_info, vehicle) = read_logs(logs, vehicle, out)?;
     let opts = tiltsim::ident::IdentifyOptions::default();
     let mut result = tiltsim::ident::run(&logs, &vehicle, &opts, out)?;
+    if ulog_info.iter().any(Option::is_some) {
+        for (entry, info) in result.report.logs.iter_mut().zip(&ulog_info) {
+            if let Some(i) = info {
+                let mut notes = vec![
+                    format!("rotors: {}", i.actuators),
+                    format!("acceleration: {}", i.acceleration),
+                    format!("geometry: {}", i.geometry),
+                ];
+                notes.extend(i.thrust_map.iter().map(|m| format!("thrust map: {m}")));
+                entry.set_source(&i.source_format, &i.resampling, notes);
+            }
+        }
+        tiltsim::ident::report::write_report(&result.report, out)?;
+    }
     if let Some(name) = refly {
         let setup = parse_setups(&[setup.to_string()])?[0];
         for mission in Mission::select(name)? {
@@ -236,6 +248,58 @@ fn identify(
         out.display()
     );
     Ok(())
+}
+
+/// The logs of `identify`: PX4 ULog files (told by their magic bytes or `.ulg`) are converted
+/// with `log::read_ulog`, whose vehicle (geometry from the log's CA_ROTOR* parameters) then
+/// replaces `vehicle`; what each conversion did goes to `out/<file stem>.ulog.json` before the fit.
+#[allow(clippy::type_complexity)]
+fn read_logs(
+    paths: &[PathBuf],
+    mut vehicle: config::VehicleConfig,
+    out: &std::path::Path,
+) -> Result<
+    (
+        Vec<tiltsim::log::FlightLog>,
+        Vec<Option<tiltsim::log::UlogInfo>>,
+        config::VehicleConfig,
+    ),
+    Box<dyn std::error::Error + Send + Sync>,
+> {
+    let file_vehicle = vehicle.clone();
+    let (mut logs, mut infos, mut from_log) = (Vec::new(), Vec::new(), None);
+    for p in paths {
+        if !tiltsim::log::ulog::looks_like_ulog(p) {
+            logs.push(tiltsim::log::FlightLog::read(p)?);
+            infos.push(None);
+            continue;
+        }
+        let (log, info) = tiltsim::log::read_ulog(p, &file_vehicle)?;
+        match &from_log {
+            Some(v) if *v != info.vehicle => {
+                return Err(format!("{}: its parameters describe another vehicle (rotor geometry or thrust map) than the ULog before it; identify such logs separately", p.display()).into());
+            }
+            _ => from_log = Some(info.vehicle.clone()),
+        }
+        std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+        let stem = p.file_stem().map_or("log".into(), |s| s.to_string_lossy());
+        let path = out.join(format!("{stem}.ulog.json"));
+        std::fs::write(&path, serde_json::to_string_pretty(&info)?)
+            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        eprintln!(
+            "{}: PX4 ULog, {} rows, {} excluded; {}",
+            p.display(),
+            info.rows,
+            info.excluded_by_reason.values().sum::<usize>(),
+            path.display()
+        );
+        logs.push(log);
+        infos.push(Some(info));
+    }
+    if let Some(v) = from_log {
+        vehicle = v;
+    }
+    Ok((logs, infos, vehicle))
 }
 
 /// `run` (count = 1) and `swarm`: starts the vehicles, waits for Ctrl-C, SIGTERM or the

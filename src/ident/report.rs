@@ -81,6 +81,21 @@ pub struct LogEntry {
     pub surface_distance_columns: bool,
     pub lambda_columns: bool,
     pub excluded_rows: ExcludedRows,
+    /// "tiltsim CSV" or "PX4 ULog" (set by the reader, see [`LogEntry::set_source`]).
+    pub source_format: String,
+    /// How a converted log was put on one time base (None for a CSV log, which has one).
+    pub resampling: Option<String>,
+    /// What else the conversion decided (actuators, geometry, thrust map).
+    pub source_notes: Vec<String>,
+}
+
+impl LogEntry {
+    /// Records that this log was converted from another format.
+    pub fn set_source(&mut self, format: &str, resampling: &str, notes: Vec<String>) {
+        self.source_format = format.to_string();
+        self.resampling = Some(resampling.to_string());
+        self.source_notes = notes;
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -313,6 +328,9 @@ pub fn build(id: &Identification) -> Report {
                 surface_distance_columns: s.has_surface_distance,
                 lambda_columns: s.has_lambda,
                 excluded_rows: s.excluded.clone(),
+                source_format: "tiltsim CSV".into(),
+                resampling: None,
+                source_notes: Vec::new(),
             }
         })
         .collect();
@@ -500,6 +518,12 @@ pub fn markdown(r: &Report) -> String {
             l.surface_distance_columns,
             excluded
         );
+    }
+    for l in r.logs.iter().filter(|l| l.resampling.is_some()) {
+        let _ = writeln!(s, "\n{} ({}):\n", l.file, l.source_format);
+        for line in l.resampling.iter().chain(&l.source_notes) {
+            let _ = writeln!(s, "- {line}");
+        }
     }
     let _ = writeln!(s, "\n## Effects\n");
     if r.effects.is_empty() {

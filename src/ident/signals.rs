@@ -273,6 +273,10 @@ impl Signals {
             {
                 reason.get_or_insert_with(|| "ax, ay or az not measured".into());
             }
+            // rows the source (e.g. the ULog reader) marked unusable, with its reason
+            if let Ok(i) = log.excluded.binary_search_by_key(&k, |(row, _)| *row) {
+                reason = Some(log.excluded[i].1.clone());
+            }
             if let Some(r) = reason {
                 s.usable[k] = false;
                 s.excluded.count += 1;

@@ -4,46 +4,45 @@
 //! MAVLink: local NED, body FRD, scaled integers (degE7, mm, cm/s, cdeg, hJ, cA, mV).
 //! Both NED and FRD are reached by the same fixed half turn M = diag(1, -1, -1):
 //! p_ned = M p_w, v_frd = M v_b, R_ned_frd = M R_wb M, yaw_ned = -yaw_w.
-//! No other module flips a sign or scales a unit; everything MAVLink-facing calls these.
+//! The sign flips themselves live in [`crate::frames`] (shared with the ULog reader); this
+//! module adds MAVLink's f32 and scaled integers. Everything MAVLink-facing calls these.
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
+use crate::frames;
 use crate::model::Vec3;
 
 /// Mean Earth radius for the local tangent plane around home, m.
 const EARTH_RADIUS_M: f64 = 6_371_000.0;
 
-/// M = diag(1, -1, -1) applied to a vector: W -> NED and B -> FRD (and back: M is its own inverse).
-fn flip(v: &Vec3) -> Vec3 {
-    Vec3::new(v.x, -v.y, -v.z)
+fn f32x3(v: &Vec3) -> [f32; 3] {
+    [v.x as f32, v.y as f32, v.z as f32]
 }
 
 /// Position or velocity in W -> NED, as MAVLink's f32 triple.
 pub fn ned_from_world(v_w: &Vec3) -> [f32; 3] {
-    let n = flip(v_w);
-    [n.x as f32, n.y as f32, n.z as f32]
+    f32x3(&frames::ned_from_world(v_w))
 }
 
 /// Position or velocity in NED -> W.
 pub fn world_from_ned(n: [f32; 3]) -> Vec3 {
-    flip(&Vec3::new(n[0] as f64, n[1] as f64, n[2] as f64))
+    frames::world_from_ned(&vec_from_f32(n))
 }
 
 /// Angular velocity (or any vector) in B -> FRD.
 pub fn frd_from_body(v_b: &Vec3) -> [f32; 3] {
-    ned_from_world(v_b)
+    f32x3(&frames::frd_from_body(v_b))
 }
 
 /// Angular velocity in FRD -> B.
 pub fn body_from_frd(v: [f32; 3]) -> Vec3 {
-    world_from_ned(v)
+    frames::body_from_frd(&vec_from_f32(v))
 }
 
-/// R_wb -> R_ned_frd = M R_wb M as a MAVLink quaternion [w, x, y, z]. Conjugating by the half
-/// turn about x keeps w and x and negates y and z.
+/// R_wb -> R_ned_frd = M R_wb M as a MAVLink quaternion [w, x, y, z].
 pub fn quat_ned_frd(q_wb: &UnitQuaternion<f64>) -> [f32; 4] {
-    let q = q_wb.quaternion();
-    [q.w as f32, q.i as f32, -q.j as f32, -q.k as f32]
+    let q = frames::q_ned_frd_from_q_wb(q_wb.quaternion());
+    [q.w as f32, q.i as f32, q.j as f32, q.k as f32]
 }
 
 /// A rotation matrix as a unit quaternion, in closed form (nalgebra's `from_matrix` iterates
@@ -54,7 +53,12 @@ pub fn unit_quaternion(r: &crate::model::Mat3) -> UnitQuaternion<f64> {
 
 /// MAVLink [w, x, y, z] (NED <- FRD) -> R_wb. `None` when not finite or of zero norm.
 pub fn q_wb_from_ned_frd(q: [f32; 4]) -> Option<UnitQuaternion<f64>> {
-    let raw = Quaternion::new(q[0] as f64, q[1] as f64, -(q[2] as f64), -(q[3] as f64));
+    let raw = frames::q_wb_from_q_ned_frd(&Quaternion::new(
+        q[0] as f64,
+        q[1] as f64,
+        q[2] as f64,
+        q[3] as f64,
+    ));
     let norm = raw.norm();
     (norm.is_finite() && norm > 1e-6).then(|| UnitQuaternion::from_quaternion(raw))
 }
@@ -74,9 +78,7 @@ pub fn euler_ned(q_wb: &UnitQuaternion<f64>) -> (f32, f32, f32) {
 
 /// NED roll/pitch/yaw (rad) -> R_wb.
 pub fn q_wb_from_euler_ned(roll: f64, pitch: f64, yaw: f64) -> UnitQuaternion<f64> {
-    let q = UnitQuaternion::from_euler_angles(roll, pitch, yaw);
-    let c = q.quaternion();
-    UnitQuaternion::from_quaternion(Quaternion::new(c.w, c.i, -c.j, -c.k))
+    frames::unit_q_wb_from_ned_frd(&UnitQuaternion::from_euler_angles(roll, pitch, yaw))
 }
 
 /// Wraps an angle to (-pi, pi].
@@ -91,17 +93,17 @@ pub fn wrap_pi(a: f64) -> f64 {
 
 /// Heading about W z (counter-clockwise, rad) -> NED yaw (clockwise from North, rad, (-pi, pi]).
 pub fn yaw_ned_from_world(yaw_w: f64) -> f64 {
-    wrap_pi(-yaw_w)
+    wrap_pi(frames::yaw_ned_from_world(yaw_w))
 }
 
 /// NED yaw (rad) -> heading about W z (rad).
 pub fn yaw_world_from_ned(yaw_ned: f64) -> f64 {
-    wrap_pi(-yaw_ned)
+    wrap_pi(frames::yaw_world_from_ned(yaw_ned))
 }
 
 /// NED yaw rate (clockwise, rad/s) -> rate about W z (rad/s).
 pub fn yaw_rate_world_from_ned(rate_ned: f64) -> f64 {
-    -rate_ned
+    frames::yaw_world_from_ned(rate_ned)
 }
 
 /// Heading of the body x axis, as GLOBAL_POSITION_INT.hdg: cdeg in 0..36000.
@@ -218,8 +220,8 @@ impl GeoFrame {
 
     /// A point in W -> latitude, longitude in degrees.
     pub fn lat_lon_deg(&self, p_w: &Vec3) -> (f64, f64) {
-        let north = p_w.x;
-        let east = -p_w.y;
+        let ned = frames::ned_from_world(p_w);
+        let (north, east) = (ned.x, ned.y);
         let lat = self.lat_deg + (north / EARTH_RADIUS_M).to_degrees();
         let lon =
             self.lon_deg + (east / (EARTH_RADIUS_M * self.lat_deg.to_radians().cos())).to_degrees();
@@ -236,7 +238,11 @@ impl GeoFrame {
         let east = (lon_deg - self.lon_deg).to_radians()
             * EARTH_RADIUS_M
             * self.lat_deg.to_radians().cos();
-        Some(Vec3::new(north, -east, height_above_home_m))
+        Some(frames::world_from_ned(&Vec3::new(
+            north,
+            east,
+            -height_above_home_m,
+        )))
     }
 
     /// degE7 integers -> degrees.

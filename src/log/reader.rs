@@ -130,6 +130,8 @@ pub enum LogError {
     },
     #[error("{file}: the header is at line {line} but no data row follows")]
     Empty { file: String, line: usize },
+    #[error("{file}: in-memory log: {why}")]
+    Columns { file: String, why: String },
 }
 
 /// A flight log held as columns of numbers.
@@ -143,8 +145,12 @@ pub struct FlightLog {
     pub header: Vec<String>,
     /// Line of the header in the file (1-based).
     pub header_line: usize,
-    /// File line (1-based) of each row.
+    /// File line (1-based) of each row; for a log built in memory ([`FlightLog::from_columns`]),
+    /// the row number (1-based).
     pub lines: Vec<usize>,
+    /// Rows (0-based index) the source marked unusable, with the reason (e.g. a ULog row
+    /// without a GPS fix). Always empty for a CSV log; identification honours it.
+    pub excluded: Vec<(usize, String)>,
     columns: HashMap<String, Vec<f64>>,
 }
 
@@ -361,7 +367,76 @@ impl FlightLog {
             header,
             header_line,
             lines: row_lines,
+            excluded: Vec::new(),
             columns: names.into_iter().zip(data).collect(),
+        })
+    }
+
+    /// A log built in memory (e.g. from a PX4 ULog), with the checks of [`FlightLog::parse`]
+    /// that apply: every required column present, all columns as long as `t`, time strictly
+    /// increasing, no infinite value. A required column may hold NaN only in a row listed in
+    /// `excluded` (row index, reason); rows are numbered 1.. in [`FlightLog::lines`].
+    pub fn from_columns(
+        file: &str,
+        metadata: Vec<(String, String)>,
+        columns: Vec<(String, Vec<f64>)>,
+        mut excluded: Vec<(usize, String)>,
+    ) -> Result<FlightLog, LogError> {
+        let bad = |why: String| LogError::Columns {
+            file: file.to_string(),
+            why,
+        };
+        let header: Vec<String> = columns.iter().map(|(n, _)| n.clone()).collect();
+        let map: HashMap<String, Vec<f64>> = columns.into_iter().collect();
+        if map.len() != header.len() {
+            return Err(bad("a column name appears twice".into()));
+        }
+        for c in REQUIRED_COLUMNS {
+            if !map.contains_key(c) {
+                return Err(bad(format!("missing required column \"{c}\"")));
+            }
+        }
+        let t = &map["t"];
+        if t.is_empty() {
+            return Err(bad("no rows".into()));
+        }
+        excluded.sort_by_key(|(k, _)| *k);
+        excluded.dedup_by_key(|(k, _)| *k);
+        let is_excluded = |k: usize| excluded.binary_search_by_key(&k, |(r, _)| *r).is_ok();
+        if let Some((k, _)) = excluded.iter().find(|(k, _)| *k >= t.len()) {
+            return Err(bad(format!("excluded row {k} is past the last row")));
+        }
+        for (name, col) in &map {
+            if col.len() != t.len() {
+                return Err(bad(format!(
+                    "column \"{name}\" has {} rows, \"t\" has {}",
+                    col.len(),
+                    t.len()
+                )));
+            }
+            if let Some(k) = col.iter().position(|x| x.is_infinite()) {
+                return Err(bad(format!("column \"{name}\" row {k}: infinite value")));
+            }
+            if REQUIRED_COLUMNS.contains(&name.as_str())
+                && let Some(k) = (0..col.len()).find(|&k| col[k].is_nan() && !is_excluded(k))
+            {
+                return Err(bad(format!(
+                    "column \"{name}\" row {k}: not measured, but the row is not excluded"
+                )));
+            }
+        }
+        if let Some(k) = (0..t.len()).find(|&k| t[k].is_nan() || (k > 0 && t[k] <= t[k - 1])) {
+            return Err(bad(format!("time does not increase at row {k}")));
+        }
+        let rows = t.len();
+        Ok(FlightLog {
+            file: file.to_string(),
+            metadata,
+            header,
+            header_line: 0,
+            lines: (1..=rows).collect(),
+            excluded,
+            columns: map,
         })
     }
 

@@ -108,7 +108,9 @@ mod tests {
         // body forward points east = -y in W; body left points north = +x in W
         assert!(close(&(r * Vector3::x()), &Vector3::new(0.0, -1.0, 0.0)));
         assert!(close(&(r * Vector3::y()), &Vector3::new(1.0, 0.0, 0.0)));
-        assert!((r.euler_angles().2 - yaw_world_from_ned(std::f64::consts::FRAC_PI_2)).abs() < 1e-12);
+        assert!(
+            (r.euler_angles().2 - yaw_world_from_ned(std::f64::consts::FRAC_PI_2)).abs() < 1e-12
+        );
         // a roll of +10 deg (right side down) keeps its sign: R_x commutes with M
         let roll = UnitQuaternion::from_euler_angles(10f64.to_radians(), 0.0, 0.0);
         let back = unit_q_wb_from_ned_frd(&roll);

@@ -281,7 +281,8 @@ fn read_logs(
             }
             _ => from_log = Some(info.vehicle.clone()),
         }
-        std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+        std::fs::create_dir_all(out)
+            .map_err(|e| format!("cannot create {}: {e}", out.display()))?;
         let stem = p.file_stem().map_or("log".into(), |s| s.to_string_lossy());
         let path = out.join(format!("{stem}.ulog.json"));
         std::fs::write(&path, serde_json::to_string_pretty(&info)?)

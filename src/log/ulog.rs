@@ -93,16 +93,15 @@ pub struct UlogFile {
     pub dropouts: (usize, u64),
 }
 
-/// Whether `path` looks like a ULog: its first bytes are [`ULOG_MAGIC`], or, if it cannot be
-/// read, its extension is `.ulg` (so that the ULog reader reports the error).
+/// Whether `path` is to be read as a ULog: its extension is `.ulg` (then the ULog reader
+/// reports a wrong magic), or its first bytes are [`ULOG_MAGIC`].
 pub fn looks_like_ulog(path: &Path) -> bool {
     let mut head = [0u8; 7];
-    match std::fs::File::open(path).and_then(|mut f| f.read_exact(&mut head)) {
-        Ok(()) => head == ULOG_MAGIC,
-        Err(_) => path
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("ulg")),
-    }
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("ulg"))
+        || std::fs::File::open(path)
+            .and_then(|mut f| f.read_exact(&mut head))
+            .is_ok_and(|()| head == ULOG_MAGIC)
 }
 
 /// A scalar field of a data message as f64 (`None` if the record is too short for it).
@@ -225,10 +224,8 @@ pub fn read_file(path: &Path, wanted: &[&str]) -> Result<UlogFile, UlogError> {
             }
             Message::InfoMessage(i) if i.type_str.starts_with("char[") => {
                 let text = String::from_utf8_lossy(i.value);
-                out.info.insert(
-                    i.key.to_string(),
-                    text.trim_end_matches('\0').to_string(),
-                );
+                out.info
+                    .insert(i.key.to_string(), text.trim_end_matches('\0').to_string());
             }
             Message::DropoutMessage(d) => {
                 out.dropouts.0 += 1;

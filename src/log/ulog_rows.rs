@@ -128,10 +128,11 @@ impl<'a> Series<'a> {
             .map_or(f64::NAN, |(a, b, w)| col[a] + w * (col[b] - col[a]))
     }
 
-    /// A flag that holds at `t` only if it holds at both samples around it.
-    fn flag(&self, col: &[f64], t: f64) -> bool {
+    /// A flag that holds at `t` only if it holds at both samples around it (`None`: no
+    /// samples around `t`).
+    fn flag(&self, col: &[f64], t: f64) -> Option<bool> {
         self.bracket(t)
-            .is_some_and(|(a, b, _)| col[a] >= 0.5 && col[b] >= 0.5)
+            .map(|(a, b, _)| col[a] >= 0.5 && col[b] >= 0.5)
     }
 
     /// The last sample at or before `t` (zero-order hold), for state flags.
@@ -143,10 +144,7 @@ impl<'a> Series<'a> {
 
 /// Reads the ULog at `path` into a [`FlightLog`] for `vehicle`, whose geometry (and thrust map,
 /// if the file has none) the log's parameters may set: see [`UlogInfo::vehicle`].
-pub fn read_ulog(
-    path: &Path,
-    vehicle: &VehicleConfig,
-) -> Result<(FlightLog, UlogInfo), UlogError> {
+pub fn read_ulog(path: &Path, vehicle: &VehicleConfig) -> Result<(FlightLog, UlogInfo), UlogError> {
     let u = read_file(path, &TOPICS)?;
     let file = u.file.clone();
     let missing = |topic: &str, why: &str| UlogError::Topic {
@@ -197,9 +195,18 @@ pub fn read_ulog(
     let outputs = series("actuator_outputs")
         .filter(|s| s.topic.field(&format!("output[{}]", n - 1)).is_some());
     let (rotor, prefix, rotor_note) = if let Some(s) = esc {
-        (s, "omega", "omega_i = |esc_status.esc[i-1].esc_rpm| 2 pi / 60 (ESC i-1 of the log = rotor i)".to_string())
+        (
+            s,
+            "omega",
+            "omega_i = |esc_status.esc[i-1].esc_rpm| 2 pi / 60 (ESC i-1 of the log = rotor i)"
+                .to_string(),
+        )
     } else if let Some(s) = motors {
-        (s, "u", "u_i = actuator_motors.control[i-1] (normalised thrust command 0..1)".to_string())
+        (
+            s,
+            "u",
+            "u_i = actuator_motors.control[i-1] (normalised thrust command 0..1)".to_string(),
+        )
     } else if let Some(s) = outputs {
         (s, "u", "u_i = (actuator_outputs.output[i-1] - PWM_MAIN_MINi) / (PWM_MAIN_MAXi - PWM_MAIN_MINi)".to_string())
     } else {
@@ -216,8 +223,14 @@ pub fn read_ulog(
 
     // the time base: attitude samples where every essential topic has begun and not ended
     let essential = [&att, &pos, &rate, &rotor];
-    let start = essential.iter().map(|s| s.span().0).fold(f64::MIN, f64::max);
-    let end = essential.iter().map(|s| s.span().1).fold(f64::MAX, f64::min);
+    let start = essential
+        .iter()
+        .map(|s| s.span().0)
+        .fold(f64::MIN, f64::max);
+    let end = essential
+        .iter()
+        .map(|s| s.span().1)
+        .fold(f64::MAX, f64::min);
     let mut t: Vec<f64> = att
         .t
         .iter()
@@ -229,7 +242,9 @@ pub fn read_ulog(
     if t.len() < 2 {
         return Err(missing(
             "vehicle_attitude",
-            &format!("has fewer than 2 samples in {start:.2}..{end:.2} s, where all essential topics overlap"),
+            &format!(
+                "has fewer than 2 samples in {start:.2}..{end:.2} s, where all essential topics overlap"
+            ),
         ));
     }
     let rows = t.len();
@@ -241,7 +256,12 @@ pub fn read_ulog(
     let interp = |s: &Series, c: &[f64]| -> Vec<f64> { t.iter().map(|&x| s.at(c, x)).collect() };
 
     // attitude: nlerp on the short arc, then FRD->NED to B->W
-    let qc = [att.col("q[0]", &file)?, att.col("q[1]", &file)?, att.col("q[2]", &file)?, att.col("q[3]", &file)?];
+    let qc = [
+        att.col("q[0]", &file)?,
+        att.col("q[1]", &file)?,
+        att.col("q[2]", &file)?,
+        att.col("q[3]", &file)?,
+    ];
     let mut q_out = vec![Vec::with_capacity(rows); 4];
     for (k, &x) in t.iter().enumerate() {
         let q = att.bracket(x).map(|(a, b, w)| {
@@ -263,8 +283,15 @@ pub fn read_ulog(
     }
     // NED / FRD triples -> W / B
     let triple = |s: &Series, f: [&str; 3], to: fn(&Vector3<f64>) -> Vector3<f64>| {
-        let c = [s.col(f[0], &file)?, s.col(f[1], &file)?, s.col(f[2], &file)?].map(|c| interp(s, c));
-        let v: Vec<Vector3<f64>> = (0..rows).map(|k| to(&Vector3::new(c[0][k], c[1][k], c[2][k]))).collect();
+        let c = [
+            s.col(f[0], &file)?,
+            s.col(f[1], &file)?,
+            s.col(f[2], &file)?,
+        ]
+        .map(|c| interp(s, c));
+        let v: Vec<Vector3<f64>> = (0..rows)
+            .map(|k| to(&Vector3::new(c[0][k], c[1][k], c[2][k])))
+            .collect();
         Ok::<_, UlogError>([0, 1, 2].map(|i| v.iter().map(|x| x[i]).collect::<Vec<f64>>()))
     };
     let mut p = triple(&pos, ["x", "y", "z"], frames::world_from_ned)?;
@@ -274,11 +301,18 @@ pub fn read_ulog(
     let flag_cols: Vec<Option<&[f64]>> = flags.iter().map(|f| pos.topic.field(f)).collect();
     for (k, &x) in t.iter().enumerate() {
         for (f, c) in flags.iter().zip(&flag_cols) {
-            let ok = c.is_none_or(|c| pos.flag(c, x));
+            // not bracketed: reported below as "no sample within tolerance"
+            let ok = c.is_none_or(|c| pos.flag(c, x).unwrap_or(true));
             if !ok {
                 let (cols, what): (&mut [Vec<f64>], &str) = match *f {
-                    "xy_valid" => (&mut p[..2], "horizontal position invalid (xy_valid = 0: no GPS fix?)"),
-                    "v_xy_valid" => (&mut v[..2], "horizontal velocity invalid (v_xy_valid = 0: no GPS fix?)"),
+                    "xy_valid" => (
+                        &mut p[..2],
+                        "horizontal position invalid (xy_valid = 0: no GPS fix?)",
+                    ),
+                    "v_xy_valid" => (
+                        &mut v[..2],
+                        "horizontal velocity invalid (v_xy_valid = 0: no GPS fix?)",
+                    ),
                     "z_valid" => (&mut p[2..], "vertical position invalid (z_valid = 0)"),
                     _ => (&mut v[2..], "vertical velocity invalid (v_z_valid = 0)"),
                 };
@@ -287,7 +321,10 @@ pub fn read_ulog(
             }
         }
         if p.iter().chain(&v).any(|c| c[k].is_nan()) {
-            note(k, "vehicle_local_position: no sample within tolerance".into());
+            note(
+                k,
+                "vehicle_local_position: no sample within tolerance".into(),
+            );
         }
         if w.iter().any(|c| c[k].is_nan()) {
             note(k, format!("{}: no sample within tolerance", rate.name));
@@ -296,20 +333,35 @@ pub fn read_ulog(
             && let Some(c) = l.topic.field("landed")
             && l.held(c, x).is_some_and(|v| v >= 0.5)
         {
-            note(k, "landed (vehicle_land_detected.landed = 1): ground contact is not modelled".into());
+            note(
+                k,
+                "landed (vehicle_land_detected.landed = 1): ground contact is not modelled".into(),
+            );
         }
     }
     let mut columns: Vec<(String, Vec<f64>)> = vec![("t".into(), t.clone())];
-    for (name, c) in ["x", "y", "z"].iter().zip(p).chain(["vx", "vy", "vz"].iter().zip(v)) {
+    for (name, c) in ["x", "y", "z"]
+        .iter()
+        .zip(p)
+        .chain(["vx", "vy", "vz"].iter().zip(v))
+    {
         columns.push((name.to_string(), c));
     }
-    for (name, c) in ["qw", "qx", "qy", "qz"].iter().zip(q_out).chain(["wx", "wy", "wz"].iter().zip(w)) {
+    for (name, c) in ["qw", "qx", "qy", "qz"]
+        .iter()
+        .zip(q_out)
+        .chain(["wx", "wy", "wz"].iter().zip(w))
+    {
         columns.push((name.to_string(), c));
     }
     let acceleration = match &accel {
         Some((s, f)) => {
             let names = [0, 1, 2].map(|i| format!("{f}[{i}]"));
-            let a = triple(s, names.each_ref().map(String::as_str), frames::body_from_frd)?;
+            let a = triple(
+                s,
+                names.each_ref().map(String::as_str),
+                frames::body_from_frd,
+            )?;
             for (name, c) in ["ax", "ay", "az"].iter().zip(a) {
                 columns.push((name.to_string(), c));
             }
@@ -324,9 +376,17 @@ pub fn read_ulog(
                 .map(|r| r.abs() * std::f64::consts::TAU / 60.0)
                 .collect(),
             _ if rotor.name == "actuator_outputs" => {
-                let pwm = |k: &str| u.params.get(&format!("PWM_MAIN_{k}{}", i + 1)).or(u.params.get(&format!("PWM_MAIN_{k}"))).copied();
+                let pwm = |k: &str| {
+                    u.params
+                        .get(&format!("PWM_MAIN_{k}{}", i + 1))
+                        .or(u.params.get(&format!("PWM_MAIN_{k}")))
+                        .copied()
+                };
                 let (Some(lo), Some(hi)) = (pwm("MIN"), pwm("MAX")) else {
-                    return Err(missing("actuator_outputs", "is the only rotor source but the log has no PWM_MAIN_MIN/MAX parameters"));
+                    return Err(missing(
+                        "actuator_outputs",
+                        "is the only rotor source but the log has no PWM_MAIN_MIN/MAX parameters",
+                    ));
                 };
                 interp(&rotor, rotor.col(&format!("output[{i}]"), &file)?)
                     .into_iter()
@@ -372,7 +432,10 @@ pub fn read_ulog(
         .iter()
         .map(|s| {
             let (a, b) = s.span();
-            (s.name.to_string(), (s.t.len(), (s.t.len() - 1) as f64 / (b - a).max(1e-9)))
+            (
+                s.name.to_string(),
+                (s.t.len(), (s.t.len() - 1) as f64 / (b - a).max(1e-9)),
+            )
         })
         .collect();
     let rate_hz = (rows - 1) as f64 / (t[rows - 1] - t[0]);
@@ -382,9 +445,17 @@ pub fn read_ulog(
         t[rows - 1],
         t0_us as f64 * 1e-6,
         rotor.name,
-        if before_dedup > rows { format!(" ({} repeated timestamps dropped)", before_dedup - rows) } else { String::new() },
+        if before_dedup > rows {
+            format!(" ({} repeated timestamps dropped)", before_dedup - rows)
+        } else {
+            String::new()
+        },
     );
-    let system = ["sys_name", "ver_hw"].iter().filter_map(|k| u.info.get(*k).cloned()).collect::<Vec<_>>().join(" ");
+    let system = ["sys_name", "ver_hw"]
+        .iter()
+        .filter_map(|k| u.info.get(*k).cloned())
+        .collect::<Vec<_>>()
+        .join(" ");
     let metadata = vec![
         ("source".to_string(), format!("PX4 ULog {file}")),
         ("resampling".to_string(), resampling.clone()),

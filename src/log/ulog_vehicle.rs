@@ -52,7 +52,9 @@ pub fn vehicle_from_params(
             get("AZ", Some(-1.0))?,
         );
         let km = get("KM", None)?;
-        placeholder &= [p_frd.x, p_frd.y].iter().all(|c| c.abs() == 1.0 || *c == 0.0);
+        placeholder &= [p_frd.x, p_frd.y]
+            .iter()
+            .all(|c| c.abs() == 1.0 || *c == 0.0);
         // PX4's rotor drag moment is -KM T axis (FRD); tiltsim's is k T/c_f c_tau Z_Pi in B.
         let axis_b = frames::body_from_frd(&axis_frd).normalize();
         let moment_b = frames::body_from_frd(&(axis_frd * -km));

@@ -262,7 +262,7 @@ pub fn read_ulog(path: &Path, vehicle: &VehicleConfig) -> Result<(FlightLog, Ulo
         att.col("q[2]", &file)?,
         att.col("q[3]", &file)?,
     ];
-    let mut q_out = vec![Vec::with_capacity(rows); 4];
+    let mut q_out = vec![Vec::new(); 4];
     for (k, &x) in t.iter().enumerate() {
         let q = att.bracket(x).map(|(a, b, w)| {
             let qa = Quaternion::new(qc[0][a], qc[1][a], qc[2][a], qc[3][a]);

@@ -4,6 +4,7 @@
 pub mod reader;
 pub mod ulog;
 mod ulog_rows;
+mod ulog_series;
 mod ulog_vehicle;
 mod writer;
 

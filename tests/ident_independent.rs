@@ -28,6 +28,7 @@ struct Outcome {
     error: Option<String>,
     /// (max tracking error m, saturated share) of the truth flight.
     flight: (f64, f64),
+    generation_s: f64,
 }
 
 const AXES: [&str; 6] = ["fx", "fy", "fz", "tx", "ty", "tz"];
@@ -35,7 +36,9 @@ const AXES: [&str; 6] = ["fx", "fy", "fz", "tx", "ty", "tz"];
 /// Write the case into `dir` and run `tiltsim identify` on it.
 fn run_case(case: &Case, dir: &Path, world_mode: bool) -> Outcome {
     let lambda_cols = !world_mode && case.kind == Kind::Hexarotor;
+    let t0 = std::time::Instant::now();
     let files = cases::fly(case, lambda_cols);
+    let generation_s = t0.elapsed().as_secs_f64();
     let flight = (files.max_tracking_error_m, files.saturated_share);
     std::fs::create_dir_all(dir).unwrap();
     let (log, veh, world, out) = (dir.join("flight.csv"), dir.join("vehicle.toml"), dir.join("world.toml"), dir.join("out"));
@@ -50,7 +53,7 @@ fn run_case(case: &Case, dir: &Path, world_mode: bool) -> Outcome {
         cmd.arg("--world").arg(&world);
     }
     let res = cmd.output().expect("run tiltsim");
-    let fail = |e: String| Outcome { named: vec![], conclusion: String::new(), rmse: None, error: Some(e), flight };
+    let fail = |e: String| Outcome { named: vec![], conclusion: String::new(), rmse: None, error: Some(e), flight, generation_s };
     if !res.status.success() {
         let msg = String::from_utf8_lossy(&res.stderr);
         return fail(msg.lines().last().unwrap_or("failed").to_string());
@@ -82,7 +85,7 @@ fn run_case(case: &Case, dir: &Path, world_mode: bool) -> Outcome {
         })
         .max_by(|x, y| x.3.total_cmp(&y.3))
         .map(|(ax, b, a, _)| (ax, b, a));
-    Outcome { named, conclusion: j["conclusion"].as_str().unwrap_or("").to_string(), rmse, error: None, flight }
+    Outcome { named, conclusion: j["conclusion"].as_str().unwrap_or("").to_string(), rmse, error: None, flight, generation_s }
 }
 
 fn label(name: &str, rotor: Option<usize>) -> String {
@@ -128,11 +131,12 @@ fn independent_benchmark() {
     println!("{:<28} {:<22} {:<40} {:<26} {:>4} {:>10} {:>10} {:>6} {:>5}  result", "case", "expected", "named", "ambiguous_with", "axis", "rmse_bef", "rmse_aft", "err_m", "sat%");
     let (mut hex_right, mut hex_total, mut hex_false) = (0, 0, 0);
     let mut quad_lines = vec![];
-    let mut gen_s = 0.0;
+    let (mut gen_s, mut total_s) = (0.0, 0.0);
     for case in selected_cases() {
         let t0 = std::time::Instant::now();
         let o = run_case(&case, &base.join(&case.name), world_mode);
-        gen_s += t0.elapsed().as_secs_f64();
+        total_s += t0.elapsed().as_secs_f64();
+        gen_s += o.generation_s;
         let (right, false_labels) = score(&case, &o);
         let expected: Vec<String> = case.expected.iter().map(|(n, r)| label(n, *r)).collect();
         let named: Vec<String> = o.named.iter().map(|(n, r, _)| label(n, *r)).collect();
@@ -161,7 +165,7 @@ fn independent_benchmark() {
     for l in quad_lines {
         println!("quadrotor {l}");
     }
-    println!("wall clock (generation + identify): {gen_s:.1} s");
+    println!("wall clock: generation {gen_s:.1} s, generation + identify {total_s:.1} s");
 }
 
 #[test]
@@ -216,7 +220,7 @@ fn coverage_of_a_disk_on_edges() {
     // Edge at r/2 from the hub: circular segment, covered share 1 - (acos(1/2) - (1/2) sqrt(3/4)) / pi.
     let seg = ((0.5f64).acos() - 0.5 * 0.75f64.sqrt()) / std::f64::consts::PI;
     let mu = proximity::disk_rect_coverage(1.0 - r / 2.0, 0.0, r, &b);
-    assert!((mu - (1.0 - seg)).abs() < 2e-3, "{mu} vs {}", 1.0 - seg);
+    assert!((mu - (1.0 - seg)).abs() < 1e-4, "{mu} vs {}", 1.0 - seg);
 }
 
 #[test]

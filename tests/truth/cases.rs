@@ -122,7 +122,9 @@ pub fn quad_cases() -> Vec<Case> {
             noise_seed: 2000 + k as u64,
             duration_s: 60.0,
             expected: if u > 0.0 { vec![("wind".into(), None)] } else { vec![] },
-            companions: if u > 0.0 { ["rotor_drag", "body_drag", "inflow"].map(String::from).to_vec() } else { vec![] },
+            // The truth has drag in calm air too (0.3 N at the figure eight's 1.25 m/s), so a drag
+            // law is a true effect on every flight; only "wind" must stay off the calm one.
+            companions: ["rotor_drag", "body_drag", "inflow"].map(String::from).to_vec(),
         })
         .collect()
 }

@@ -1,4 +1,4 @@
-//! The flight controller of the truth flights: PID on position, PD on SO(3) attitude; the
+//! The flight controller of the truth flights: PID on position, PID on SO(3) attitude; the
 //! hexarotor's desired 6-D wrench is allocated by least squares of the 6 x n thrust map at the
 //! commanded tilts (eq. 2.9), the quadrotor's collective thrust and torques by the 4 x 4 mixer.
 //! It uses the true state (the effects are what it does not know).
@@ -17,7 +17,10 @@ pub struct Controller {
     pub kw: f64,
     /// Share of the commanded horizontal acceleration taken by tilting the body (hexarotor).
     pub attitude_share: f64,
+    /// Integral gain on the attitude error (rejects a constant torque, e.g. a CoM offset).
+    pub kir: f64,
     pub integral: Vector3<f64>,
+    pub attitude_integral: Vector3<f64>,
     pub omega_max_rad_s: f64,
 }
 
@@ -57,7 +60,18 @@ pub fn wrench_map(v: &Vehicle, alpha_rad: &[f64]) -> DMatrix<f64> {
 
 impl Controller {
     pub fn new(ki: f64, attitude_share: f64, omega_max_rad_s: f64) -> Controller {
-        Controller { kp: 4.0, kd: 4.0, ki, kr: 36.0, kw: 12.0, attitude_share, integral: Vector3::zeros(), omega_max_rad_s }
+        Controller {
+            kp: 4.0,
+            kd: 4.0,
+            ki,
+            kr: 100.0,
+            kw: 20.0,
+            attitude_share,
+            kir: 200.0,
+            integral: Vector3::zeros(),
+            attitude_integral: Vector3::zeros(),
+            omega_max_rad_s,
+        }
     }
 
     fn accel_ref(&mut self, r: &Reference, p: &Vector3<f64>, v: &Vector3<f64>, dt_s: f64) -> Vector3<f64> {
@@ -66,9 +80,12 @@ impl Controller {
         r.a + e * self.kp + (r.v - v) * self.kd + self.integral * self.ki
     }
 
-    fn torque(&self, veh: &Vehicle, rot: &Rotation3<f64>, r_d: &Rotation3<f64>, w: &Vector3<f64>) -> Vector3<f64> {
+    /// tau = J (-K_R e_R - K_w w - K_iR int e_R) + w x J w (s^3 + 20 s^2 + 100 s + 200: Hurwitz).
+    fn torque(&mut self, veh: &Vehicle, rot: &Rotation3<f64>, r_d: &Rotation3<f64>, w: &Vector3<f64>, dt_s: f64) -> Vector3<f64> {
         let j = veh.inertia();
-        j * (-attitude_error(rot, r_d) * self.kr - w * self.kw) + w.cross(&(j * w))
+        let e = attitude_error(rot, r_d);
+        self.attitude_integral += e * dt_s;
+        j * (-e * self.kr - w * self.kw - self.attitude_integral * self.kir) + w.cross(&(j * w))
     }
 
     /// Fully actuated hexarotor: f_d = R^T m (a_ref + g e3), tau_d = J(-K_R e_R - K_w w) + w x J w,
@@ -84,7 +101,7 @@ impl Controller {
         let roll = -(self.attitude_share * a_left / g).atan() + r.swing_rad.0;
         let r_d = rotation_zyx(r.yaw_rad, pitch, roll);
         let f_b = rot.transpose() * ((a_ref + Vector3::z() * g) * veh.mass_kg);
-        let tau = self.torque(veh, rot, &r_d, w);
+        let tau = self.torque(veh, rot, &r_d, w, dt_s);
         let a = wrench_map(veh, &r.alpha_rad);
         let wrench = DVector::from_vec(vec![f_b.x, f_b.y, f_b.z, tau.x, tau.y, tau.z]);
         let omega_sq = a.svd(true, true).solve(&wrench, 1e-12).expect("svd");
@@ -105,7 +122,7 @@ impl Controller {
         let b1 = b2.cross(&b3);
         let r_d = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[b1, b2, b3]));
         let thrust = f_w.dot(&(rot * Vector3::z()));
-        let tau = self.torque(veh, rot, &r_d, w);
+        let tau = self.torque(veh, rot, &r_d, w, dt_s);
         let zeros = vec![0.0; veh.rotor_count()];
         let a = wrench_map(veh, &zeros);
         let rows = [2usize, 3, 4, 5];

@@ -83,10 +83,14 @@ impl Plant {
     pub fn lambda_of(&self, i: usize, s: &State, alpha_rad: f64, surf: (f64, f64)) -> f64 {
         let r = attitude(s).to_rotation_matrix();
         let hub = position(s) + r * self.hub_b(i);
-        let cos_phi = (r * self.vehicle.rotor_axis_b(i, alpha_rad)).z;
+        self.lambda_at(hub.z, (r * self.vehicle.rotor_axis_b(i, alpha_rad)).z, surf)
+    }
+
+    /// lambda from the hub height in W and cos(phi) = (R a_i) . e3.
+    pub fn lambda_at(&self, hub_z_m: f64, cos_phi: f64, surf: (f64, f64)) -> f64 {
         let v = &self.vehicle;
         proximity::lambda(
-            hub.z - surf.0,
+            hub_z_m - surf.0,
             cos_phi,
             surf.1,
             v.rotor_radius_m,
@@ -119,7 +123,7 @@ impl Plant {
             let hub_b = self.hub_b(i);
             let hub_w = position(s) + r * hub_b;
             let v_hub_b = v_air_b + omega.cross(&hub_b);
-            let mut ratio = self.lambda_of(i, s, alpha_rad[i], surf[i]);
+            let mut ratio = self.lambda_at(hub_w.z, (r * a).z, surf[i]);
             if let Some((k, factor)) = e.rotor_thrust_factor
                 && k == i
             {

@@ -89,9 +89,12 @@ impl World {
     }
 }
 
-/// Fraction of a horizontal disk (centre (x, y), radius r) over the box top, by midpoint
-/// quadrature in polar coordinates: mu = (1 / (pi r^2)) * sum_k 1[p_k in box] dA_k, with
-/// rings of equal width (dA = rho drho dtheta). Exact 0 / 1 when the disk is clear of every edge.
+/// Fraction of a horizontal disk (centre (x, y), radius r) over the box top, by quadrature
+/// over the disk: mu = (1 / (pi r^2)) * integral over the disk of 1[point in box] dA, written
+/// as an integral over x of the covered part of the chord at x, with x = x_c + r sin(theta),
+/// dx = r cos(theta) dtheta, midpoint rule in theta (smooth at the disk's rim) over the theta
+/// range where x is on the box. The covered chord is the overlap of
+/// [y_c - r cos(theta), y_c + r cos(theta)] with the box's y range. Exact 0 / 1 when the disk is clear of every edge.
 pub fn disk_rect_coverage(x_m: f64, y_m: f64, r_m: f64, b: &Surface) -> f64 {
     let (hx, hy) = (b.size_m[0] / 2.0, b.size_m[1] / 2.0);
     let (dx, dy) = ((x_m - b.center_m[0]).abs(), (y_m - b.center_m[1]).abs());
@@ -101,21 +104,21 @@ pub fn disk_rect_coverage(x_m: f64, y_m: f64, r_m: f64, b: &Surface) -> f64 {
     if dx >= hx + r_m || dy >= hy + r_m {
         return 0.0;
     }
-    const N_RHO: usize = 40;
-    const N_THETA: usize = 96;
-    let (mut inside, mut total) = (0.0, 0.0);
-    for k in 0..N_RHO {
-        let rho = (k as f64 + 0.5) / N_RHO as f64 * r_m;
-        for j in 0..N_THETA {
-            let th = (j as f64 + 0.5) / N_THETA as f64 * std::f64::consts::TAU;
-            let w = rho; // area weight rho drho dtheta (constant factors cancel)
-            total += w;
-            if b.contains_xy(x_m + rho * th.cos(), y_m + rho * th.sin()) {
-                inside += w;
-            }
-        }
+    // The box's x range maps to a theta range (no jump in the integrand left inside it).
+    let s_lo = ((b.center_m[0] - hx - x_m) / r_m).clamp(-1.0, 1.0);
+    let s_hi = ((b.center_m[0] + hx - x_m) / r_m).clamp(-1.0, 1.0);
+    let (th_lo, th_hi) = (s_lo.asin(), s_hi.asin());
+    const N: usize = 256;
+    let (y_lo, y_hi) = (b.center_m[1] - hy, b.center_m[1] + hy);
+    let dtheta = (th_hi - th_lo) / N as f64;
+    let mut sum = 0.0;
+    for k in 0..N {
+        let th = th_lo + (k as f64 + 0.5) * dtheta;
+        let half = r_m * th.cos();
+        let covered = ((y_m + half).min(y_hi) - (y_m - half).max(y_lo)).max(0.0);
+        sum += covered * r_m * th.cos() * dtheta;
     }
-    inside / total
+    sum / (std::f64::consts::PI * r_m * r_m)
 }
 
 /// C1 smoothstep taper: 1 below h_full, 0 above h_cut, 3 s^2 - 2 s^3 fall in between

@@ -41,22 +41,44 @@ fn run_case(case: &Case, dir: &Path, world_mode: bool) -> Outcome {
     let generation_s = t0.elapsed().as_secs_f64();
     let flight = (files.max_tracking_error_m, files.saturated_share);
     std::fs::create_dir_all(dir).unwrap();
-    let (log, veh, world, out) = (dir.join("flight.csv"), dir.join("vehicle.toml"), dir.join("world.toml"), dir.join("out"));
+    let (log, veh, world, out) = (
+        dir.join("flight.csv"),
+        dir.join("vehicle.toml"),
+        dir.join("world.toml"),
+        dir.join("out"),
+    );
     std::fs::write(&log, &files.log_csv).unwrap();
     std::fs::write(&veh, &files.vehicle_toml).unwrap();
     if case.kind == Kind::Hexarotor {
         std::fs::write(&world, &files.world_toml).unwrap();
     }
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_tiltsim"));
-    cmd.arg("identify").arg("--log").arg(&log).arg("--vehicle").arg(&veh).arg("--out").arg(&out);
+    cmd.arg("identify")
+        .arg("--log")
+        .arg(&log)
+        .arg("--vehicle")
+        .arg(&veh)
+        .arg("--out")
+        .arg(&out);
     if world_mode && case.kind == Kind::Hexarotor {
         cmd.arg("--world").arg(&world);
     }
     let res = cmd.output().expect("run tiltsim");
-    let fail = |e: String| Outcome { named: vec![], conclusion: String::new(), rmse: None, error: Some(e), flight, generation_s };
+    let fail = |e: String| Outcome {
+        named: vec![],
+        conclusion: String::new(),
+        rmse: None,
+        error: Some(e),
+        flight,
+        generation_s,
+    };
     if !res.status.success() {
         let msg = String::from_utf8_lossy(&res.stderr);
-        return fail(msg.lines().last().unwrap_or("failed").to_string());
+        let line = msg
+            .lines()
+            .find(|l| l.starts_with("error"))
+            .or(msg.lines().last());
+        return fail(line.unwrap_or("failed").to_string());
     }
     let text = match std::fs::read_to_string(out.join("report.json")) {
         Ok(t) => t,
@@ -68,8 +90,19 @@ fn run_case(case: &Case, dir: &Path, world_mode: bool) -> Outcome {
         .map(|a| {
             a.iter()
                 .map(|e| {
-                    let amb = e["ambiguous_with"].as_array().map(|v| v.iter().filter_map(|s| s.as_str().map(String::from)).collect()).unwrap_or_default();
-                    (e["name"].as_str().unwrap_or("?").to_string(), e["rotor"].as_u64().map(|r| r as usize), amb)
+                    let amb = e["ambiguous_with"]
+                        .as_array()
+                        .map(|v| {
+                            v.iter()
+                                .filter_map(|s| s.as_str().map(String::from))
+                                .collect()
+                        })
+                        .unwrap_or_default();
+                    (
+                        e["name"].as_str().unwrap_or("?").to_string(),
+                        e["rotor"].as_u64().map(|r| r as usize),
+                        amb,
+                    )
                 })
                 .collect()
         })
@@ -80,12 +113,22 @@ fn run_case(case: &Case, dir: &Path, world_mode: bool) -> Outcome {
         .map(|ax| {
             let b = j["rmse_before"][ax].as_f64().unwrap_or(0.0);
             let a = j["rmse_after"][ax].as_f64().unwrap_or(0.0);
-            let noise = j["noise"]["residual"][ax].as_f64().unwrap_or(1.0).max(1e-12);
+            let noise = j["noise"]["residual"][ax]
+                .as_f64()
+                .unwrap_or(1.0)
+                .max(1e-12);
             (ax.to_string(), b, a, b / noise)
         })
         .max_by(|x, y| x.3.total_cmp(&y.3))
         .map(|(ax, b, a, _)| (ax, b, a));
-    Outcome { named, conclusion: j["conclusion"].as_str().unwrap_or("").to_string(), rmse, error: None, flight, generation_s }
+    Outcome {
+        named,
+        conclusion: j["conclusion"].as_str().unwrap_or("").to_string(),
+        rmse,
+        error: None,
+        flight,
+        generation_s,
+    }
 }
 
 fn label(name: &str, rotor: Option<usize>) -> String {
@@ -100,20 +143,35 @@ fn score(case: &Case, o: &Outcome) -> (bool, Vec<String>) {
     if o.error.is_some() {
         return (false, vec![]);
     }
-    let hit = |n: &str, r: Option<usize>| o.named.iter().any(|(m, mr, _)| m == n && (r.is_none() || *mr == r));
+    let hit = |n: &str, r: Option<usize>| {
+        o.named
+            .iter()
+            .any(|(m, mr, _)| m == n && (r.is_none() || *mr == r))
+    };
     let all_found = case.expected.iter().all(|(n, r)| hit(n, *r));
     let false_labels: Vec<String> = o
         .named
         .iter()
-        .filter(|(m, mr, _)| !case.expected.iter().any(|(n, r)| n == m && (r.is_none() || r == mr)) && !case.companions.contains(m))
+        .filter(|(m, mr, _)| {
+            !case
+                .expected
+                .iter()
+                .any(|(n, r)| n == m && (r.is_none() || r == mr))
+                && !case.companions.contains(m)
+        })
         .map(|(m, mr, _)| label(m, *mr))
         .collect();
     (all_found && false_labels.is_empty(), false_labels)
 }
 
 fn selected_cases() -> Vec<Case> {
-    let filter: Option<Vec<String>> = std::env::var("TRUTH_CASES").ok().map(|s| s.split(',').map(|x| x.trim().to_string()).collect());
-    cases::all_cases().into_iter().filter(|c| filter.as_ref().is_none_or(|f| f.contains(&c.name))).collect()
+    let filter: Option<Vec<String>> = std::env::var("TRUTH_CASES")
+        .ok()
+        .map(|s| s.split(',').map(|x| x.trim().to_string()).collect());
+    cases::all_cases()
+        .into_iter()
+        .filter(|c| filter.as_ref().is_none_or(|f| f.contains(&c.name)))
+        .collect()
 }
 
 #[test]
@@ -126,9 +184,22 @@ fn independent_benchmark() {
         m => panic!("TRUTH_MODE must be world or lambda, not {m}"),
     };
     let keep = std::env::var("TRUTH_KEEP").ok().map(PathBuf::from);
-    let base = keep.clone().unwrap_or_else(|| std::env::temp_dir().join(format!("tiltsim-truth-{}", std::process::id())));
+    let base = keep.clone().unwrap_or_else(|| {
+        std::env::temp_dir().join(format!("tiltsim-truth-{}", std::process::id()))
+    });
     println!("mode {mode}, files in {}", base.display());
-    println!("{:<28} {:<22} {:<40} {:<26} {:>4} {:>10} {:>10} {:>6} {:>5}  result", "case", "expected", "named", "ambiguous_with", "axis", "rmse_bef", "rmse_aft", "err_m", "sat%");
+    println!(
+        "{:<28} {:<22} {:<40} {:<26} {:>4} {:>10} {:>10} {:>6} {:>5}  result",
+        "case",
+        "expected",
+        "named",
+        "ambiguous_with",
+        "axis",
+        "rmse_bef",
+        "rmse_aft",
+        "err_m",
+        "sat%"
+    );
     let (mut hex_right, mut hex_total, mut hex_false) = (0, 0, 0);
     let mut quad_lines = vec![];
     let (mut gen_s, mut total_s) = (0.0, 0.0);
@@ -140,22 +211,51 @@ fn independent_benchmark() {
         let (right, false_labels) = score(&case, &o);
         let expected: Vec<String> = case.expected.iter().map(|(n, r)| label(n, *r)).collect();
         let named: Vec<String> = o.named.iter().map(|(n, r, _)| label(n, *r)).collect();
-        let amb: Vec<String> = o.named.iter().filter(|(_, _, a)| !a.is_empty()).map(|(n, _, a)| format!("{n}~{}", a.join("/"))).collect();
+        let amb: Vec<String> = o
+            .named
+            .iter()
+            .filter(|(_, _, a)| !a.is_empty())
+            .map(|(n, _, a)| format!("{n}~{}", a.join("/")))
+            .collect();
         let (ax, b, a) = o.rmse.clone().unwrap_or(("-".into(), f64::NAN, f64::NAN));
         let result = match &o.error {
             Some(e) => format!("ERROR: {e}"),
             None if right => "right".to_string(),
             None => format!("WRONG false={}", false_labels.join(",")),
         };
-        let exp = if expected.is_empty() { "none".to_string() } else { expected.join(",") };
-        let nam = if named.is_empty() { "none".to_string() } else { named.join(",") };
-        println!("{:<28} {:<22} {:<40} {:<26} {:>4} {:>10.4} {:>10.4} {:>6.3} {:>5.1}  {result}", case.name, exp, nam, amb.join(";"), ax, b, a, o.flight.0, 100.0 * o.flight.1);
+        let exp = if expected.is_empty() {
+            "none".to_string()
+        } else {
+            expected.join(",")
+        };
+        let nam = if named.is_empty() {
+            "none".to_string()
+        } else {
+            named.join(",")
+        };
+        println!(
+            "{:<28} {:<22} {:<40} {:<26} {:>4} {:>10.4} {:>10.4} {:>6.3} {:>5.1}  {result}",
+            case.name,
+            exp,
+            nam,
+            amb.join(";"),
+            ax,
+            b,
+            a,
+            o.flight.0,
+            100.0 * o.flight.1
+        );
         if case.kind == Kind::Hexarotor {
             hex_total += 1;
             hex_right += right as usize;
             hex_false += false_labels.len();
         } else {
-            quad_lines.push(format!("{}: {} ({})", case.name, if right { "right" } else { "wrong" }, o.conclusion));
+            quad_lines.push(format!(
+                "{}: {} ({})",
+                case.name,
+                if right { "right" } else { "wrong" },
+                o.conclusion
+            ));
         }
         if keep.is_none() {
             let _ = std::fs::remove_dir_all(base.join(&case.name));
@@ -185,9 +285,17 @@ fn hover_rotor_speed_is_m_g_over_n_cf() {
     // Omega = m g / (n c_f) = 2 * 9.81 / (6 * 1e-3) = 3270 (rad/s)^2 at zero tilt: zero net force.
     let v = Vehicle::thesis_hexarotor();
     assert!((v.omega_sq_hover() - 3270.0).abs() < 1e-9);
-    let far = World { ground_z_m: -100.0, surfaces: vec![] };
+    let far = World {
+        ground_z_m: -100.0,
+        surfaces: vec![],
+    };
     let plant = Plant::new(v.clone(), far, Default::default());
-    let s = plant::pack(&Vector3::zeros(), &Vector3::zeros(), &UnitQuaternion::identity(), &Vector3::zeros());
+    let s = plant::pack(
+        &Vector3::zeros(),
+        &Vector3::zeros(),
+        &UnitQuaternion::identity(),
+        &Vector3::zeros(),
+    );
     let w = vec![3270f64.sqrt(); 6];
     let d = plant.derivative(&s, &w, &[0.0; 6], &plant.rotor_surfaces(&s));
     assert!(d.iter().all(|x| x.abs() < 1e-12), "{d}");
@@ -204,12 +312,19 @@ fn lambda_at_a_known_point_matches_the_thesis_formula_by_hand() {
     assert!((l - by_hand).abs() < 1e-5, "{l} vs {by_hand}");
     // Taper: halfway between 5 r and 10 r the smoothstep is 1/2; zero above 10 r.
     assert!((proximity::taper(1.143, 0.762, 1.524) - 0.5).abs() < 1e-12);
-    assert_eq!(proximity::lambda(1.6, 1.0, 1.0, 0.1524, 10.0, 0.038, 0.762, 1.524), 1.0);
+    assert_eq!(
+        proximity::lambda(1.6, 1.0, 1.0, 0.1524, 10.0, 0.038, 0.762, 1.524),
+        1.0
+    );
 }
 
 #[test]
 fn coverage_of_a_disk_on_edges() {
-    let b = Surface { name: "b".into(), center_m: [0.0, 0.0, -1.0], size_m: [2.0, 2.0, 2.0] };
+    let b = Surface {
+        name: "b".into(),
+        center_m: [0.0, 0.0, -1.0],
+        size_m: [2.0, 2.0, 2.0],
+    };
     let r = 0.15;
     assert_eq!(proximity::disk_rect_coverage(0.0, 0.0, r, &b), 1.0);
     assert_eq!(proximity::disk_rect_coverage(3.0, 0.0, r, &b), 0.0);
@@ -226,9 +341,17 @@ fn coverage_of_a_disk_on_edges() {
 #[test]
 fn accelerometer_reads_plus_g_at_rest_in_hover() {
     let v = Vehicle::thesis_hexarotor();
-    let far = World { ground_z_m: -100.0, surfaces: vec![] };
+    let far = World {
+        ground_z_m: -100.0,
+        surfaces: vec![],
+    };
     let plant = Plant::new(v, far, Default::default());
-    let s = plant::pack(&Vector3::zeros(), &Vector3::zeros(), &UnitQuaternion::identity(), &Vector3::zeros());
+    let s = plant::pack(
+        &Vector3::zeros(),
+        &Vector3::zeros(),
+        &UnitQuaternion::identity(),
+        &Vector3::zeros(),
+    );
     let f = plant.specific_force_b(&s, &[3270f64.sqrt(); 6], &[0.0; 6]);
     assert!((f - Vector3::new(0.0, 0.0, 9.81)).norm() < 1e-12, "{f}");
 }
@@ -255,9 +378,12 @@ fn every_hexarotor_case_stays_over_its_height_band() {
         let z = c[3];
         assert!((0.15..2.0).contains(&z), "z = {z}");
         let lambda = &c[c.len() - 12..c.len() - 6];
-        if lambda.iter().any(|l| *l > 1.0) && lambda.iter().any(|l| *l == 1.0) {
+        if lambda.iter().any(|l| *l > 1.0) && lambda.contains(&1.0) {
             over_box_partial += 1;
         }
     }
-    assert!(over_box_partial > 50, "the path must cross the box edge: {over_box_partial}");
+    assert!(
+        over_box_partial > 50,
+        "the path must cross the box edge: {over_box_partial}"
+    );
 }

@@ -6,7 +6,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
-use super::control::Controller;
+use super::control::{Controller, Sensed};
 use super::effects::{self, Effects};
 use super::log::{self, Row};
 use super::plant::{self, Plant};
@@ -51,7 +51,11 @@ pub struct Files {
 pub fn box_world() -> World {
     World {
         ground_z_m: -10.0,
-        surfaces: vec![Surface { name: "box".into(), center_m: [0.0, 0.0, -5.0], size_m: [8.0, 8.0, 10.0] }],
+        surfaces: vec![Surface {
+            name: "box".into(),
+            center_m: [0.0, 0.0, -5.0],
+            size_m: [8.0, 8.0, 10.0],
+        }],
     }
 }
 
@@ -71,11 +75,17 @@ fn hex(name: &str, seed: u64, effects: Effects, expected: &[(&str, Option<usize>
 /// The 20 hexarotor cases.
 pub fn hexarotor_cases() -> Vec<Case> {
     let e = Effects::default;
-    let drag = ["rotor_drag", "body_drag", "inflow"].map(String::from).to_vec();
+    let drag = ["rotor_drag", "body_drag", "inflow"]
+        .map(String::from)
+        .to_vec();
     let mut wind = hex(
         "wind-rotor-drag",
         11,
-        Effects { wind_w_m_s: Some(Vector3::new(2.4, 1.8, 0.0)), rotor_drag: Some(4.9e-4), ..e() },
+        Effects {
+            wind_w_m_s: Some(Vector3::new(2.4, 1.8, 0.0)),
+            rotor_drag: Some(4.9e-4),
+            ..e()
+        },
         &[("wind", None)],
     );
     wind.companions = drag;
@@ -83,23 +93,151 @@ pub fn hexarotor_cases() -> Vec<Case> {
         hex("none-a", 1, e(), &[]),
         hex("none-b", 2, e(), &[]),
         hex("none-c", 3, e(), &[]),
-        hex("mass", 4, Effects { mass_factor: Some(1.1), ..e() }, &[("mass", None)]),
-        hex("thrust-coefficient", 5, Effects { thrust_coefficient_factor: Some(0.92), ..e() }, &[("thrust_coefficient", None)]),
-        hex("rotor3-thrust-loss", 6, Effects { rotor_thrust_factor: Some((2, 0.85)), ..e() }, &[("rotor_thrust_loss", Some(3))]),
-        hex("com-offset", 7, Effects { com_offset_m: Some(Vector3::new(0.03, -0.02, 0.0)), ..e() }, &[("com_offset", None)]),
-        hex("rotor-drag", 8, Effects { rotor_drag: Some(4.9e-4), ..e() }, &[("rotor_drag", None)]),
-        hex("body-drag", 9, Effects { body_drag: Some(0.05), ..e() }, &[("body_drag", None)]),
+        hex(
+            "mass",
+            4,
+            Effects {
+                mass_factor: Some(1.1),
+                ..e()
+            },
+            &[("mass", None)],
+        ),
+        hex(
+            "thrust-coefficient",
+            5,
+            Effects {
+                thrust_coefficient_factor: Some(0.92),
+                ..e()
+            },
+            &[("thrust_coefficient", None)],
+        ),
+        hex(
+            "rotor3-thrust-loss",
+            6,
+            Effects {
+                rotor_thrust_factor: Some((2, 0.85)),
+                ..e()
+            },
+            &[("rotor_thrust_loss", Some(3))],
+        ),
+        hex(
+            "com-offset",
+            7,
+            Effects {
+                com_offset_m: Some(Vector3::new(0.03, -0.02, 0.0)),
+                ..e()
+            },
+            &[("com_offset", None)],
+        ),
+        hex(
+            "rotor-drag",
+            8,
+            Effects {
+                rotor_drag: Some(4.9e-4),
+                ..e()
+            },
+            &[("rotor_drag", None)],
+        ),
+        hex(
+            "body-drag",
+            9,
+            Effects {
+                body_drag: Some(0.05),
+                ..e()
+            },
+            &[("body_drag", None)],
+        ),
         wind,
-        hex("ground-law-cb", 12, Effects { cheeseman_bennett: true, ..e() }, &[("ground_effect_law", None)]),
-        hex("ceiling", 13, Effects { ceiling_z_m: Some(2.0), ..e() }, &[("ceiling_effect", None)]),
-        hex("motor-lag", 14, Effects { motor_lag_s: Some(0.040), ..e() }, &[("motor_lag", None)]),
-        hex("tilt-lag-r2", 15, Effects { tilt_lag: Some((1, 0.060)), ..e() }, &[("tilt_lag", Some(2))]),
-        hex("tilt-bias-r5", 16, Effects { tilt_bias: Some((4, 0.05)), ..e() }, &[("tilt_bias", Some(5))]),
-        hex("tilt-backlash-r4", 17, Effects { tilt_backlash: Some((3, 0.05)), ..e() }, &[("tilt_backlash", Some(4))]),
-        hex("accel-bias", 18, Effects { accel_bias_m_s2: Some(Vector3::new(0.3, -0.2, 0.1)), ..e() }, &[("accel_bias", None)]),
-        hex("outside-translational-lift", 19, Effects { translational_lift: Some(0.05 / 9.0), ..e() }, &[]),
-        hex("outside-thrust-curve-2.3", 20, Effects { thrust_exponent: Some(2.3), ..e() }, &[]),
-        hex("outside-hub-quadratic-drag", 21, Effects { hub_quadratic_drag: Some(0.01), ..e() }, &[]),
+        hex(
+            "ground-law-cb",
+            12,
+            Effects {
+                cheeseman_bennett: true,
+                ..e()
+            },
+            &[("ground_effect_law", None)],
+        ),
+        hex(
+            "ceiling",
+            13,
+            Effects {
+                ceiling_z_m: Some(2.0),
+                ..e()
+            },
+            &[("ceiling_effect", None)],
+        ),
+        hex(
+            "motor-lag",
+            14,
+            Effects {
+                motor_lag_s: Some(0.040),
+                ..e()
+            },
+            &[("motor_lag", None)],
+        ),
+        hex(
+            "tilt-lag-r2",
+            15,
+            Effects {
+                tilt_lag: Some((1, 0.060)),
+                ..e()
+            },
+            &[("tilt_lag", Some(2))],
+        ),
+        hex(
+            "tilt-bias-r5",
+            16,
+            Effects {
+                tilt_bias: Some((4, 0.05)),
+                ..e()
+            },
+            &[("tilt_bias", Some(5))],
+        ),
+        hex(
+            "tilt-backlash-r4",
+            17,
+            Effects {
+                tilt_backlash: Some((3, 0.05)),
+                ..e()
+            },
+            &[("tilt_backlash", Some(4))],
+        ),
+        hex(
+            "accel-bias",
+            18,
+            Effects {
+                accel_bias_m_s2: Some(Vector3::new(0.3, -0.2, 0.1)),
+                ..e()
+            },
+            &[("accel_bias", None)],
+        ),
+        hex(
+            "outside-translational-lift",
+            19,
+            Effects {
+                translational_lift: Some(0.05 / 9.0),
+                ..e()
+            },
+            &[],
+        ),
+        hex(
+            "outside-thrust-curve-2.3",
+            20,
+            Effects {
+                thrust_exponent: Some(2.3),
+                ..e()
+            },
+            &[],
+        ),
+        hex(
+            "outside-hub-quadratic-drag",
+            21,
+            Effects {
+                hub_quadratic_drag: Some(0.01),
+                ..e()
+            },
+            &[],
+        ),
     ]
 }
 
@@ -121,10 +259,16 @@ pub fn quad_cases() -> Vec<Case> {
             trajectory_seed: 0,
             noise_seed: 2000 + k as u64,
             duration_s: 60.0,
-            expected: if u > 0.0 { vec![("wind".into(), None)] } else { vec![] },
+            expected: if u > 0.0 {
+                vec![("wind".into(), None)]
+            } else {
+                vec![]
+            },
             // The truth has drag in calm air too (0.3 N at the figure eight's 1.25 m/s), so a drag
             // law is a true effect on every flight; only "wind" must stay off the calm one.
-            companions: ["rotor_drag", "body_drag", "inflow"].map(String::from).to_vec(),
+            companions: ["rotor_drag", "body_drag", "inflow"]
+                .map(String::from)
+                .to_vec(),
         })
         .collect()
 }
@@ -151,13 +295,24 @@ fn acting_tilts(e: &Effects, prev: &[f64], cmd: &[f64], dt_s: f64) -> Vec<f64> {
 pub fn fly(case: &Case, lambda_columns: bool) -> Files {
     let quad = case.kind == Kind::QuadFanWind;
     let (vehicle, world, traj) = if quad {
-        let far = World { ground_z_m: -100.0, surfaces: vec![] };
+        let far = World {
+            ground_z_m: -100.0,
+            surfaces: vec![],
+        };
         (Vehicle::quad_x(), far, Trajectory::figure_eight())
     } else {
-        (Vehicle::thesis_hexarotor(), box_world(), Trajectory::hexarotor(case.trajectory_seed))
+        (
+            Vehicle::thesis_hexarotor(),
+            box_world(),
+            Trajectory::hexarotor(case.trajectory_seed),
+        )
     };
     let plant = Plant::new(vehicle.clone(), world.clone(), case.effects.clone());
-    let mut ctrl = if quad { Controller::new(1.0, 0.0, 900.0) } else { Controller::new(0.3, 1.0, 120.0) };
+    let mut ctrl = if quad {
+        Controller::new(1.0, 0.0, 900.0)
+    } else {
+        Controller::new(0.3, 1.0, 120.0)
+    };
     let n = vehicle.rotor_count();
     let dt_s = 1e-3;
     let warmup_steps = 2000usize;
@@ -170,41 +325,66 @@ pub fn fly(case: &Case, lambda_columns: bool) -> Files {
     let vel_noise = Normal::new(0.0, 0.01).unwrap();
 
     let r0 = traj.at(0.0);
-    let q0 = UnitQuaternion::from_rotation_matrix(&rotation_zyx(r0.yaw_rad, r0.swing_rad.1, r0.swing_rad.0));
+    let q0 = UnitQuaternion::from_rotation_matrix(&rotation_zyx(
+        r0.yaw_rad,
+        r0.swing_rad.1,
+        r0.swing_rad.0,
+    ));
     let mut s = plant::pack(&r0.p, &r0.v, &q0, &Vector3::zeros());
     let hover = vehicle.omega_sq_hover().sqrt();
     let mut w_act = vec![hover; n];
-    let mut a_act: Vec<f64> = if quad { vec![0.0; n] } else { r0.alpha_rad.clone() };
+    let mut a_act: Vec<f64> = if quad {
+        vec![0.0; n]
+    } else {
+        r0.alpha_rad.clone()
+    };
     let mut rows = Vec::with_capacity(steps / log_every + 1);
     let (mut max_err, mut saturated) = (0.0f64, 0usize);
     for k in 0..steps {
         let t = k as f64 * dt_s;
         let r = traj.at(t);
-        let (p, v, q, w) = (plant::position(&s), plant::velocity(&s), plant::attitude(&s), plant::rates(&s));
+        let (p, v, q, w) = (
+            plant::position(&s),
+            plant::velocity(&s),
+            plant::attitude(&s),
+            plant::rates(&s),
+        );
         let rot = q.to_rotation_matrix();
+        let sensed = Sensed { p, v, rot, w };
         let cmd = if quad {
-            ctrl.quadrotor(&vehicle, &r, &p, &v, &rot, &w, dt_s)
+            ctrl.quadrotor(&vehicle, &r, &sensed, dt_s)
         } else {
-            ctrl.hexarotor(&vehicle, &r, &p, &v, &rot, &w, dt_s)
+            ctrl.hexarotor(&vehicle, &r, &sensed, dt_s)
         };
         if k >= warmup_steps {
             max_err = max_err.max((r.p - p).norm());
             let (lo, hi) = if quad { (10.0, 900.0) } else { (2.0, 120.0) };
-            saturated += cmd.rotor_speed_rad_s.iter().any(|w| *w <= lo + 1e-9 || *w >= hi - 1e-9) as usize;
+            saturated += cmd
+                .rotor_speed_rad_s
+                .iter()
+                .any(|w| *w <= lo + 1e-9 || *w >= hi - 1e-9) as usize;
         }
         w_act = match case.effects.motor_lag_s {
-            Some(tau) => w_act.iter().zip(&cmd.rotor_speed_rad_s).map(|(x, u)| effects::first_order_step(*x, *u, tau, dt_s)).collect(),
+            Some(tau) => w_act
+                .iter()
+                .zip(&cmd.rotor_speed_rad_s)
+                .map(|(x, u)| effects::first_order_step(*x, *u, tau, dt_s))
+                .collect(),
             None => cmd.rotor_speed_rad_s.clone(),
         };
         let unbiased: Vec<f64> = match case.effects.tilt_bias {
-            Some((i, b)) => a_act.iter().enumerate().map(|(j, a)| if j == i { a - b } else { *a }).collect(),
+            Some((i, b)) => a_act
+                .iter()
+                .enumerate()
+                .map(|(j, a)| if j == i { a - b } else { *a })
+                .collect(),
             None => a_act.clone(),
         };
         a_act = acting_tilts(&case.effects, &unbiased, &cmd.alpha_rad, dt_s);
         if let Some((i, b)) = case.effects.tilt_bias {
             a_act[i] += b;
         }
-        if k >= warmup_steps && (k - warmup_steps) % log_every == 0 {
+        if k >= warmup_steps && (k - warmup_steps).is_multiple_of(log_every) {
             let noisy = |d: &Normal<f64>, x: Vector3<f64>, rng: &mut ChaCha8Rng| {
                 x + Vector3::new(d.sample(rng), d.sample(rng), d.sample(rng))
             };
@@ -233,7 +413,11 @@ pub fn fly(case: &Case, lambda_columns: bool) -> Files {
                 row.alpha_rad = Some(cmd.alpha_rad.clone());
                 if lambda_columns {
                     let surf = plant.rotor_surfaces(&s);
-                    row.lambda = Some((0..n).map(|i| plant.lambda_of(i, &s, cmd.alpha_rad[i], surf[i])).collect());
+                    row.lambda = Some(
+                        (0..n)
+                            .map(|i| plant.lambda_of(i, &s, cmd.alpha_rad[i], surf[i]))
+                            .collect(),
+                    );
                     row.d_surface_m = Some(
                         (0..n)
                             .map(|i| {

@@ -31,6 +31,14 @@ pub struct Command {
     pub collective_thrust_n: f64,
 }
 
+/// The state the controller sees (the true state): p, v in W, R = R_B^W, w in B.
+pub struct Sensed {
+    pub p: Vector3<f64>,
+    pub v: Vector3<f64>,
+    pub rot: Rotation3<f64>,
+    pub w: Vector3<f64>,
+}
+
 /// vee(S) of a skew-symmetric matrix.
 fn vee(m: &Matrix3<f64>) -> Vector3<f64> {
     Vector3::new(m[(2, 1)], m[(0, 2)], m[(1, 0)])
@@ -74,14 +82,27 @@ impl Controller {
         }
     }
 
-    fn accel_ref(&mut self, r: &Reference, p: &Vector3<f64>, v: &Vector3<f64>, dt_s: f64) -> Vector3<f64> {
+    fn accel_ref(
+        &mut self,
+        r: &Reference,
+        p: &Vector3<f64>,
+        v: &Vector3<f64>,
+        dt_s: f64,
+    ) -> Vector3<f64> {
         let e = r.p - p;
         self.integral += e * dt_s;
         r.a + e * self.kp + (r.v - v) * self.kd + self.integral * self.ki
     }
 
     /// tau = J (-K_R e_R - K_w w - K_iR int e_R) + w x J w (s^3 + 20 s^2 + 100 s + 200: Hurwitz).
-    fn torque(&mut self, veh: &Vehicle, rot: &Rotation3<f64>, r_d: &Rotation3<f64>, w: &Vector3<f64>, dt_s: f64) -> Vector3<f64> {
+    fn torque(
+        &mut self,
+        veh: &Vehicle,
+        rot: &Rotation3<f64>,
+        r_d: &Rotation3<f64>,
+        w: &Vector3<f64>,
+        dt_s: f64,
+    ) -> Vector3<f64> {
         let j = veh.inertia();
         let e = attitude_error(rot, r_d);
         self.attitude_integral += e * dt_s;
@@ -90,7 +111,8 @@ impl Controller {
 
     /// Fully actuated hexarotor: f_d = R^T m (a_ref + g e3), tau_d = J(-K_R e_R - K_w w) + w x J w,
     /// Omega = A(alpha)^+ [f_d; tau_d].
-    pub fn hexarotor(&mut self, veh: &Vehicle, r: &Reference, p: &Vector3<f64>, v: &Vector3<f64>, rot: &Rotation3<f64>, w: &Vector3<f64>, dt_s: f64) -> Command {
+    pub fn hexarotor(&mut self, veh: &Vehicle, r: &Reference, x: &Sensed, dt_s: f64) -> Command {
+        let (p, v, rot, w) = (&x.p, &x.v, &x.rot, &x.w);
         let g = veh.gravity_m_s2;
         let a_ref = self.accel_ref(r, p, v, dt_s);
         // Take part of the planned horizontal acceleration by tilting, in the yaw frame.
@@ -106,14 +128,18 @@ impl Controller {
         let wrench = DVector::from_vec(vec![f_b.x, f_b.y, f_b.z, tau.x, tau.y, tau.z]);
         let omega_sq = a.svd(true, true).solve(&wrench, 1e-12).expect("svd");
         Command {
-            rotor_speed_rad_s: omega_sq.iter().map(|o| o.max(4.0).sqrt().min(self.omega_max_rad_s)).collect(),
+            rotor_speed_rad_s: omega_sq
+                .iter()
+                .map(|o| o.max(4.0).sqrt().min(self.omega_max_rad_s))
+                .collect(),
             alpha_rad: r.alpha_rad.clone(),
             collective_thrust_n: f_b.z,
         }
     }
 
     /// Quadrotor X (Lee et al. 2010): F = m (a_ref + g e3), b3_d = F / |F|, T = F . R e3.
-    pub fn quadrotor(&mut self, veh: &Vehicle, r: &Reference, p: &Vector3<f64>, v: &Vector3<f64>, rot: &Rotation3<f64>, w: &Vector3<f64>, dt_s: f64) -> Command {
+    pub fn quadrotor(&mut self, veh: &Vehicle, r: &Reference, x: &Sensed, dt_s: f64) -> Command {
+        let (p, v, rot, w) = (&x.p, &x.v, &x.rot, &x.w);
         let g = veh.gravity_m_s2;
         let f_w = (self.accel_ref(r, p, v, dt_s) + Vector3::z() * g) * veh.mass_kg;
         let b3 = f_w.normalize();
@@ -130,7 +156,10 @@ impl Controller {
         let rhs = DVector::from_vec(vec![thrust, tau.x, tau.y, tau.z]);
         let omega_sq = m.lu().solve(&rhs).expect("mixer");
         Command {
-            rotor_speed_rad_s: omega_sq.iter().map(|o| o.max(100.0).sqrt().min(self.omega_max_rad_s)).collect(),
+            rotor_speed_rad_s: omega_sq
+                .iter()
+                .map(|o| o.max(100.0).sqrt().min(self.omega_max_rad_s))
+                .collect(),
             alpha_rad: zeros,
             collective_thrust_n: thrust,
         }

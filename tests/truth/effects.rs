@@ -51,7 +51,12 @@ pub fn cheeseman_bennett(r_m: f64, h_m: f64) -> f64 {
 }
 
 /// Rotor drag (Kai et al. 2017, Faessler et al. 2018): F = -k w (I - a a^T) v_air at the hub.
-pub fn rotor_drag_force(k: f64, rotor_speed_rad_s: f64, axis: &Vector3<f64>, v_air: &Vector3<f64>) -> Vector3<f64> {
+pub fn rotor_drag_force(
+    k: f64,
+    rotor_speed_rad_s: f64,
+    axis: &Vector3<f64>,
+    v_air: &Vector3<f64>,
+) -> Vector3<f64> {
     let p = Matrix3::identity() - axis * axis.transpose();
     -k * rotor_speed_rad_s * (p * v_air)
 }

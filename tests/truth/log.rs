@@ -25,10 +25,12 @@ fn push_list(h: &mut Vec<String>, name: &str, n: usize) {
 /// CSV text: metadata, header, rows. Column groups present in the first row are written.
 pub fn to_csv(rows: &[Row], source: &str) -> String {
     let first = &rows[0];
-    let mut h: Vec<String> = ["t", "x", "y", "z", "vx", "vy", "vz", "qw", "qx", "qy", "qz", "wx", "wy", "wz"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
+    let mut h: Vec<String> = [
+        "t", "x", "y", "z", "vx", "vy", "vz", "qw", "qx", "qy", "qz", "wx", "wy", "wz",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
     if first.accel.is_some() {
         h.extend(["ax", "ay", "az"].iter().map(|s| s.to_string()));
     }

@@ -11,7 +11,12 @@ use super::vehicle::Vehicle;
 /// p (W), v (W), q = (w, x, y, z) body to world, omega (B).
 pub type State = SVector<f64, 13>;
 
-pub fn pack(p: &Vector3<f64>, v: &Vector3<f64>, q: &UnitQuaternion<f64>, w: &Vector3<f64>) -> State {
+pub fn pack(
+    p: &Vector3<f64>,
+    v: &Vector3<f64>,
+    q: &UnitQuaternion<f64>,
+    w: &Vector3<f64>,
+) -> State {
     let mut s = State::zeros();
     s.fixed_rows_mut::<3>(0).copy_from(p);
     s.fixed_rows_mut::<3>(3).copy_from(v);
@@ -51,7 +56,12 @@ pub type RotorSurfaces = Vec<(f64, f64)>;
 impl Plant {
     pub fn new(vehicle: Vehicle, world: World, effects: Effects) -> Plant {
         let hover_speed_rad_s = vehicle.omega_sq_hover().sqrt();
-        Plant { vehicle, world, effects, hover_speed_rad_s }
+        Plant {
+            vehicle,
+            world,
+            effects,
+            hover_speed_rad_s,
+        }
     }
 
     pub fn mass_kg(&self) -> f64 {
@@ -65,7 +75,11 @@ impl Plant {
         self.vehicle.rotor_pos_b(i) - self.effects.com_offset_m.unwrap_or_else(Vector3::zeros)
     }
     pub fn taper(&self, h_m: f64) -> f64 {
-        proximity::taper(h_m, self.vehicle.full_influence_height_m, self.vehicle.cutoff_height_m)
+        proximity::taper(
+            h_m,
+            self.vehicle.full_influence_height_m,
+            self.vehicle.cutoff_height_m,
+        )
     }
 
     /// Which surface each rotor sees and its coverage (once per step, docs/model.md).
@@ -74,7 +88,8 @@ impl Plant {
         (0..self.vehicle.rotor_count())
             .map(|i| {
                 let hub = position(s) + r * self.hub_b(i);
-                self.world.surface_below(&hub, self.vehicle.rotor_radius_m, |h| self.taper(h))
+                self.world
+                    .surface_below(&hub, self.vehicle.rotor_radius_m, |h| self.taper(h))
             })
             .collect()
     }
@@ -104,13 +119,24 @@ impl Plant {
     /// Thrust magnitude before any ratio: c_f w^2 (eq. 2.4) or the non-quadratic curve.
     fn base_thrust(&self, w_rad_s: f64) -> f64 {
         match self.effects.thrust_exponent {
-            Some(p) => effects::thrust_power_law(self.thrust_coefficient(), w_rad_s, self.hover_speed_rad_s, p),
+            Some(p) => effects::thrust_power_law(
+                self.thrust_coefficient(),
+                w_rad_s,
+                self.hover_speed_rad_s,
+                p,
+            ),
             None => self.thrust_coefficient() * w_rad_s * w_rad_s,
         }
     }
 
     /// Body force and torque (B) about the true CoM at the acting rotor speeds and tilts.
-    pub fn body_wrench(&self, s: &State, w_rad_s: &[f64], alpha_rad: &[f64], surf: &RotorSurfaces) -> (Vector3<f64>, Vector3<f64>) {
+    pub fn body_wrench(
+        &self,
+        s: &State,
+        w_rad_s: &[f64],
+        alpha_rad: &[f64],
+        surf: &RotorSurfaces,
+    ) -> (Vector3<f64>, Vector3<f64>) {
         let e = &self.effects;
         let r = attitude(s).to_rotation_matrix();
         let omega = rates(s);
@@ -130,7 +156,10 @@ impl Plant {
                 ratio *= factor;
             }
             if e.cheeseman_bennett {
-                ratio *= effects::cheeseman_bennett(radius, hub_w.z - self.world.top_under_point(&hub_w));
+                ratio *= effects::cheeseman_bennett(
+                    radius,
+                    hub_w.z - self.world.top_under_point(&hub_w),
+                );
             }
             if let Some(zc) = e.ceiling_z_m {
                 ratio *= effects::cheeseman_bennett(radius, zc - hub_w.z);
@@ -146,7 +175,11 @@ impl Plant {
                 fi += effects::quadratic_drag(c, &v_hub_b);
             }
             f += fi;
-            let drag_torque = a * (self.vehicle.spin[i] * self.vehicle.torque_coefficient * w_rad_s[i] * w_rad_s[i]);
+            let drag_torque = a
+                * (self.vehicle.spin[i]
+                    * self.vehicle.torque_coefficient
+                    * w_rad_s[i]
+                    * w_rad_s[i]);
             tau += hub_b.cross(&fi) + drag_torque;
         }
         if let Some(c) = e.body_drag {
@@ -156,7 +189,13 @@ impl Plant {
     }
 
     /// Eq. 2.3 with the quaternion kinematics q' = q (0, w) / 2.
-    pub fn derivative(&self, s: &State, w_rad_s: &[f64], alpha_rad: &[f64], surf: &RotorSurfaces) -> State {
+    pub fn derivative(
+        &self,
+        s: &State,
+        w_rad_s: &[f64],
+        alpha_rad: &[f64],
+        surf: &RotorSurfaces,
+    ) -> State {
         let q = attitude(s);
         let r = q.to_rotation_matrix();
         let omega = rates(s);
@@ -166,7 +205,9 @@ impl Plant {
         let j: Matrix3<f64> = self.vehicle.inertia();
         let j_inv = Matrix3::from_diagonal(&self.vehicle.inertia_kg_m2.map(|x| 1.0 / x));
         let omega_dot = j_inv * (tau - omega.cross(&(j * omega)));
-        let qd = Quaternion::new(s[6], s[7], s[8], s[9]) * Quaternion::new(0.0, omega.x, omega.y, omega.z) * 0.5;
+        let qd = Quaternion::new(s[6], s[7], s[8], s[9])
+            * Quaternion::new(0.0, omega.x, omega.y, omega.z)
+            * 0.5;
         let mut d = State::zeros();
         d.fixed_rows_mut::<3>(0).copy_from(&velocity(s));
         d.fixed_rows_mut::<3>(3).copy_from(&acc);

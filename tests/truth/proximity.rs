@@ -55,10 +55,19 @@ impl World {
 
     /// The surface below a hub: (surface top z, coverage mu). Each candidate's tilt-free
     /// strength mu * taper(h) / h is compared (docs/model.md item 13); the ground covers fully.
-    pub fn surface_below(&self, hub_w: &Vector3<f64>, r_m: f64, taper: impl Fn(f64) -> f64) -> (f64, f64) {
+    pub fn surface_below(
+        &self,
+        hub_w: &Vector3<f64>,
+        r_m: f64,
+        taper: impl Fn(f64) -> f64,
+    ) -> (f64, f64) {
         let score = |top: f64, mu: f64| {
             let h = hub_w.z - top;
-            if h <= 0.0 || mu <= 0.0 { 0.0 } else { mu * taper(h) / h }
+            if h <= 0.0 || mu <= 0.0 {
+                0.0
+            } else {
+                mu * taper(h) / h
+            }
         };
         let mut best = (self.ground_z_m, 1.0);
         let mut best_score = score(self.ground_z_m, 1.0);

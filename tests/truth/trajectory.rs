@@ -15,14 +15,22 @@ pub struct Sine {
 
 impl Sine {
     pub fn new(amplitude: f64, rad_s: f64, phase_rad: f64) -> Sine {
-        Sine { amplitude, rad_s, phase_rad }
+        Sine {
+            amplitude,
+            rad_s,
+            phase_rad,
+        }
     }
     /// (value, first derivative, second derivative) at t.
     pub fn eval(&self, t_s: f64) -> (f64, f64, f64) {
         let a = self.rad_s * t_s + self.phase_rad;
         let (s, c) = a.sin_cos();
         let w = self.rad_s;
-        (self.amplitude * s, self.amplitude * w * c, -self.amplitude * w * w * s)
+        (
+            self.amplitude * s,
+            self.amplitude * w * c,
+            -self.amplitude * w * w * s,
+        )
     }
 }
 
@@ -87,33 +95,76 @@ impl Trajectory {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut ph = || rng.random_range(0.0..std::f64::consts::TAU);
         let k = 1.0 + 0.05 * ((seed % 5) as f64 - 2.0);
-        let x = MultiSine { offset: 0.0, terms: vec![Sine::new(3.4, 0.45 * k, ph()), Sine::new(1.0, 0.9 * k, ph())] };
-        let y = MultiSine { offset: 0.0, terms: vec![Sine::new(2.4, 0.31 * k, ph()), Sine::new(0.8, 0.77, ph())] };
-        let z = MultiSine { offset: 1.05, terms: vec![Sine::new(0.5, 0.23 * k, ph()), Sine::new(0.2, 0.61, ph())] };
-        let yaw = MultiSine { offset: 0.0, terms: vec![Sine::new(1.2, 0.13 * k, ph()), Sine::new(0.4, 0.5, ph())] };
-        let roll = MultiSine { offset: 0.0, terms: vec![Sine::new(0.04, 0.7 * k, ph())] };
-        let pitch = MultiSine { offset: 0.0, terms: vec![Sine::new(0.04, 0.53 * k, ph())] };
+        let x = MultiSine {
+            offset: 0.0,
+            terms: vec![
+                Sine::new(3.4, 0.45 * k, ph()),
+                Sine::new(1.0, 0.9 * k, ph()),
+            ],
+        };
+        let y = MultiSine {
+            offset: 0.0,
+            terms: vec![Sine::new(2.4, 0.31 * k, ph()), Sine::new(0.8, 0.77, ph())],
+        };
+        let z = MultiSine {
+            offset: 1.05,
+            terms: vec![Sine::new(0.5, 0.23 * k, ph()), Sine::new(0.2, 0.61, ph())],
+        };
+        let yaw = MultiSine {
+            offset: 0.0,
+            terms: vec![Sine::new(1.2, 0.13 * k, ph()), Sine::new(0.4, 0.5, ph())],
+        };
+        let roll = MultiSine {
+            offset: 0.0,
+            terms: vec![Sine::new(0.04, 0.7 * k, ph())],
+        };
+        let pitch = MultiSine {
+            offset: 0.0,
+            terms: vec![Sine::new(0.04, 0.53 * k, ph())],
+        };
         // Common-mode part times the alternating sign (its yaw torques cancel), plus a small
         // independent part per rotor so that each servo's own signature is excited.
-        let common = [Sine::new(0.06, 0.4, ph()), Sine::new(0.05, 1.3 * k, ph()), Sine::new(0.03, 2.9, ph())];
+        let common = [
+            Sine::new(0.06, 0.4, ph()),
+            Sine::new(0.05, 1.3 * k, ph()),
+            Sine::new(0.03, 2.9, ph()),
+        ];
         let tilts = (0..6)
             .map(|i| {
                 let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
-                let mut terms: Vec<Sine> = common.iter().map(|c| Sine::new(c.amplitude * sign, c.rad_s, c.phase_rad)).collect();
+                let mut terms: Vec<Sine> = common
+                    .iter()
+                    .map(|c| Sine::new(c.amplitude * sign, c.rad_s, c.phase_rad))
+                    .collect();
                 terms.push(Sine::new(0.02, 1.7 + 0.13 * i as f64, ph()));
-                MultiSine { offset: 0.3 * sign, terms }
+                MultiSine {
+                    offset: 0.3 * sign,
+                    terms,
+                }
             })
             .collect();
-        Trajectory { axes: [x, y, z], yaw, roll, pitch, tilts }
+        Trajectory {
+            axes: [x, y, z],
+            yaw,
+            roll,
+            pitch,
+            tilts,
+        }
     }
 
     /// Fan-wind quadrotor figure eight: x = 1.25 sin t, z = 1.5 + 0.75 sin 2t, y = 0, yaw 0.
     pub fn figure_eight() -> Trajectory {
         Trajectory {
             axes: [
-                MultiSine { offset: 0.0, terms: vec![Sine::new(1.25, 1.0, 0.0)] },
+                MultiSine {
+                    offset: 0.0,
+                    terms: vec![Sine::new(1.25, 1.0, 0.0)],
+                },
                 MultiSine::default(),
-                MultiSine { offset: 1.5, terms: vec![Sine::new(0.75, 2.0, 0.0)] },
+                MultiSine {
+                    offset: 1.5,
+                    terms: vec![Sine::new(0.75, 2.0, 0.0)],
+                },
             ],
             ..Trajectory::default()
         }

@@ -115,10 +115,14 @@ impl Vehicle {
         };
         let deg: Vec<f64> = self.arm_angles_rad.iter().map(|a| a.to_degrees()).collect();
         let spins: Vec<String> = self.spin.iter().map(|s| format!("{}", *s as i32)).collect();
-        let mut s = String::from("# Written by tests/truth (independent truth plant).\n[vehicle]\n");
+        let mut s =
+            String::from("# Written by tests/truth (independent truth plant).\n[vehicle]\n");
         s += &format!("rotor_count = {}\n", self.rotor_count());
         s += &format!("mass_kg = {:?}\n", self.mass_kg);
-        s += &format!("inertia_kg_m2 = [{}]\n", list(self.inertia_kg_m2.as_slice()));
+        s += &format!(
+            "inertia_kg_m2 = [{}]\n",
+            list(self.inertia_kg_m2.as_slice())
+        );
         s += &format!("arm_length_m = {:?}\n", self.arm_length_m);
         s += &format!("arm_angles_deg = [{}]\n", list(&deg));
         s += &format!(

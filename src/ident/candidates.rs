@@ -705,7 +705,8 @@ impl<'a> Library<'a> {
                 );
                 let x = filtered[log][ri][k];
                 let (w1, a1) = if tilt { (w0, x) } else { (x, a0) };
-                let new = rotor_wrench(i, w1, a1, l);
+                let l1 = if tilt { s.lambda_at(geom, k, i, a1) } else { l };
+                let new = rotor_wrench(i, w1, a1, l1);
                 let old = rotor_wrench(i, w0, a0, l);
                 for a in 0..6 {
                     w[a] += new[a] - old[a];
@@ -828,11 +829,16 @@ impl<'a> Library<'a> {
             Term::TiltBias(i) => {
                 // exact: rotor i's wrench (eq. 2.6-2.7) at alpha + b minus at alpha
                 let b = th(0);
+                let geom = self.data.geom;
                 fixed(self.per_point(wind_w, |s, k, ctx| {
                     let alpha = s.rotors(&s.alpha, k)[i];
                     let omega_sq = ctx.omega_sq[i].max(0.0);
-                    self.rotor_wrench(ctx, i, omega_sq, alpha + b)
-                        + self.rotor_wrench(ctx, i, omega_sq, alpha) * -1.0
+                    let biased = s.lambda_at(geom, k, i, alpha + b);
+                    let (f, t) = geom.wrench_column(i, alpha + b, biased);
+                    Wrench {
+                        force_b: f * omega_sq,
+                        torque_b: t * omega_sq,
+                    } + self.rotor_wrench(ctx, i, omega_sq, alpha) * -1.0
                 }))
             }
             Term::VoltageSag => {

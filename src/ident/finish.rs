@@ -36,7 +36,7 @@ pub(super) fn finish(
     let (mut named, contributions) = fit_named_terms(lib, scorer, &named_model, &cv, &assembled);
     tracing::debug!("final fit and jackknife done");
     for f in named.iter_mut() {
-        f.ambiguous_with = ambiguities(lib, scorer, &named_model, f, solo_gain);
+        f.ambiguous_with = ambiguities(lib, scorer, &model, f, solo_gain);
     }
     tracing::debug!("ambiguity checks done");
     let collinear = collinear_columns(scorer, &named_model, &assembled);
@@ -139,17 +139,19 @@ fn contribution(scorer: &mut Scorer, model: &Model, s: &Selected, coef: &[f64]) 
     c.iter().map(|p| unweighted(p, &data.weights)).collect()
 }
 
-/// Alternatives that explain (almost) as much as `f` in its place.
+/// Alternatives that explain (almost) as much as `f` in its place, in the selected model (named
+/// and generic terms).
 fn ambiguities(
     lib: &Library,
     scorer: &mut Scorer,
-    named_model: &Model,
+    model: &Model,
     f: &FittedTerm,
     solo_gain: &HashMap<Term, f64>,
 ) -> Vec<String> {
-    let reduced = named_model.without(&f.term);
+    let reduced = model.without(&f.term);
     let base = Score::of(&scorer.cv(&reduced).0);
-    let own = solo_gain.get(&f.term).copied().unwrap_or(f.log_gain);
+    let own_gain = log_gain(lib.data, &base, &Score::of(&scorer.cv(model).0));
+    let own = solo_gain.get(&f.term).copied().unwrap_or(own_gain);
     let mut out = Vec::new();
     for d in lib.terms() {
         // other forms of the same effect are not alternatives (the form is reported as fitted)
@@ -162,7 +164,7 @@ fn ambiguities(
         }
         let theta = scorer.profile(&reduced, d, None, None);
         let swapped = Score::of(&scorer.cv(&reduced.with(Selected { term: d, theta })).0);
-        if log_gain(lib.data, &base, &swapped) >= AMBIGUITY * f.log_gain {
+        if log_gain(lib.data, &base, &swapped) >= AMBIGUITY * own_gain {
             out.push(d.label());
         }
     }

@@ -492,7 +492,8 @@ impl Search<'_, '_> {
     }
 
     /// A name must win on held-out data against the best generic term: each named term is
-    /// swapped for every generic term, and one that explains at least as much replaces it.
+    /// swapped for every generic term (signals centred, and with their mean kept, since a named
+    /// effect also explains a mean), and one that explains at least as much replaces it.
     fn challenge_names_with_generic_terms(&mut self) {
         let generic: Vec<Term> = self
             .scorer
@@ -500,6 +501,10 @@ impl Search<'_, '_> {
             .terms()
             .into_iter()
             .filter(Term::is_generic)
+            .flat_map(|t| match t {
+                Term::Generic(sig, a) => vec![t, Term::GenericWithMean(sig, a)],
+                _ => vec![t],
+            })
             .collect();
         for t in self.named_terms() {
             let reduced = self.model.without(&t);

@@ -6,6 +6,7 @@ use nalgebra::{Quaternion, UnitQuaternion};
 
 use super::{DeclaredWorld, IdentError};
 use crate::model::proximity::ProximityLaw;
+use crate::world::SurfaceBelow;
 use crate::config::VehicleConfig;
 use crate::log::FlightLog;
 use crate::model::energy::total_power;
@@ -114,6 +115,9 @@ pub struct Signals {
     pub has_lambda: bool,
     /// Where lambda_i and the hub heights come from.
     pub proximity: ProximitySource,
+    /// When lambda_i comes from the world: the surface below each hub (flat like the rotor
+    /// arrays) and the law, so that a term that changes a tilt can recompute lambda_i.
+    below: Option<(Vec<SurfaceBelow>, ProximityLaw)>,
 }
 
 impl Signals {
@@ -128,6 +132,20 @@ impl Signals {
     /// Per-rotor slice of sample k.
     pub fn rotors<'a>(&self, v: &'a [f64], k: usize) -> &'a [f64] {
         &v[k * self.n..(k + 1) * self.n]
+    }
+
+    /// lambda_i of sample k with rotor i at tilt `alpha`: recomputed over the world when the
+    /// declared model's lambda came from one (a tilt error changes the proximity effect too),
+    /// else the logged value.
+    pub fn lambda_at(&self, geom: &Geometry, k: usize, i: usize, alpha: f64) -> f64 {
+        let j = k * self.n + i;
+        match &self.below {
+            Some((below, law)) => {
+                let cos_phi = (self.r_wb[k] * geom.rotor_axis_b(i, alpha)).z;
+                below[j].proximity(law, self.hub_z[j], cos_phi).lambda
+            }
+            None => self.lambda[j],
+        }
     }
 
     /// Median sample interval, s.
@@ -245,6 +263,7 @@ impl Signals {
             has_tilt: tilt.is_some(),
             has_surface_distance: surface_cols.is_some(),
             has_lambda: lambda_cols.is_some(),
+            below: None,
             proximity: match (&lambda_cols, world) {
                 (Some(_), _) => ProximitySource::LogColumns,
                 (None, Some(w)) => ProximitySource::WorldFile(w.source.clone()),
@@ -252,6 +271,8 @@ impl Signals {
             },
         };
         let law = ProximityLaw::new(&vehicle.proximity, geom.radius_m);
+        let recompute = world.filter(|_| !s.has_lambda);
+        let mut below = Vec::new();
         let c_f = geom.c_f;
         let thrust_map = vehicle.thrust_map;
         for k in 0..rows {
@@ -296,11 +317,17 @@ impl Signals {
                 }
                 let hub_z = s.p_w[k].z + up.dot(&geom.rotor_pos_b[i]);
                 s.hub_z[k * n + i] = hub_z;
-                let declared = world.filter(|_| !(s.has_lambda && s.has_surface_distance)).map(|w| {
-                    let hub_w = s.p_w[k] + s.r_wb[k] * geom.rotor_pos_b[i];
-                    let axis_w = s.r_wb[k] * geom.rotor_axis_b(i, s.alpha[k * n + i]);
-                    w.world.rotor_proximity(&law, &hub_w, &axis_w)
-                });
+                let declared = world
+                    .filter(|_| !(s.has_lambda && s.has_surface_distance))
+                    .map(|w| {
+                        let hub_w = s.p_w[k] + s.r_wb[k] * geom.rotor_pos_b[i];
+                        let cos_phi = (s.r_wb[k] * geom.rotor_axis_b(i, s.alpha[k * n + i])).z;
+                        let b = w.world.surface_below(&hub_w, law.radius_m, &law);
+                        if recompute.is_some() {
+                            below.push(b);
+                        }
+                        b.proximity(&law, hub_w.z, cos_phi)
+                    });
                 if let (None, Some(p)) = (&lambda_cols, declared) {
                     s.lambda[k * n + i] = p.lambda;
                 }
@@ -331,6 +358,9 @@ impl Signals {
                     s.excluded.first.push((log.lines[k], r));
                 }
             }
+        }
+        if recompute.is_some() {
+            s.below = Some((below, law));
         }
         s.energy_j = match log.column("energy") {
             Some(e) if e.iter().all(|x| x.is_finite()) => e.to_vec(),

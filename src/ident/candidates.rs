@@ -185,6 +185,14 @@ pub enum Term {
     /// The same signal with its mean kept (used to test whether a named offset-like effect is
     /// only the mean of a generic one).
     GenericWithMean(Signal, usize),
+    /// Generic: every rotor's thrust wrench times a signal (centred; with its mean kept when the
+    /// flag is set): a thrust ratio that varies with the signal (e.g. with airspeed), which no
+    /// constant thrust-scale error explains.
+    ThrustWith(Signal, bool),
+    /// Generic: every rotor's thrust wrench times its own relative speed deviation
+    /// (w_i - w_mean) / w_mean (w_i / w_mean with the mean kept): a thrust that does not grow
+    /// as w_i^2.
+    ThrustWithRotorSpeed(bool),
 }
 
 /// A nonlinear parameter: name, unit and search range.
@@ -240,14 +248,21 @@ impl Term {
             Term::TorqueBias(_)
             | Term::ForceBias(_)
             | Term::Generic(..)
-            | Term::GenericWithMean(..) => "generic",
+            | Term::GenericWithMean(..)
+            | Term::ThrustWith(..)
+            | Term::ThrustWithRotorSpeed(_) => "generic",
         }
     }
 
     pub fn is_generic(&self) -> bool {
         matches!(
             self,
-            Term::TorqueBias(_) | Term::ForceBias(_) | Term::Generic(..) | Term::GenericWithMean(..)
+            Term::TorqueBias(_)
+                | Term::ForceBias(_)
+                | Term::Generic(..)
+                | Term::GenericWithMean(..)
+                | Term::ThrustWith(..)
+                | Term::ThrustWithRotorSpeed(_)
         )
     }
 
@@ -279,6 +294,8 @@ impl Term {
         match self {
             Term::TorqueBias(a) => format!("constant torque t{}", AXIS_LETTER[*a]),
             Term::ForceBias(a) => format!("constant force f{}", AXIS_LETTER[*a]),
+            Term::ThrustWith(sig, _) => format!("rotor thrust ~ {}", sig.name()),
+            Term::ThrustWithRotorSpeed(_) => "rotor thrust ~ its own speed w_i (not w_i^2)".into(),
             Term::Generic(s, a) | Term::GenericWithMean(s, a) => {
                 format!("{} ~ {}", super::residual::AXES[*a], s.name())
             }
@@ -303,6 +320,16 @@ impl Term {
                 | (Mass, ThrustCoefficient)
                 | (ThrustCoefficient, Mass)
         ) || matches!((self, other), (TiltLag(a), TiltRateLimit(b)) | (TiltRateLimit(a), TiltLag(b)) if a == b)
+    }
+
+    /// The same generic term with its signal's mean kept (itself for every other term).
+    pub fn with_mean(&self) -> Term {
+        match *self {
+            Term::Generic(sig, a) => Term::GenericWithMean(sig, a),
+            Term::ThrustWith(sig, _) => Term::ThrustWith(sig, true),
+            Term::ThrustWithRotorSpeed(_) => Term::ThrustWithRotorSpeed(true),
+            t => t,
+        }
     }
 
     /// Whether the term's columns depend on the wind estimate (air-relative velocity).
@@ -388,6 +415,8 @@ pub struct Library<'a> {
     any_surface: bool,
     /// The largest total rotor thrust at any fit point, N (at least the weight).
     thrust_capacity_n: f64,
+    /// Mean rotor speed over the fit points and rotors, rad/s.
+    mean_rotor_speed: f64,
     /// Whether columns are smoothed over the window like the residual (the default), or only
     /// evaluated at the window centre (a cheap approximation for searching nonlinear
     /// parameters; the selected value is then refined and scored with smoothed columns).
@@ -465,6 +494,17 @@ impl<'a> Library<'a> {
             },
             all_tilt: data.signals.iter().all(|s| s.has_tilt),
             all_accelerometer: data.signals.iter().all(|s| s.specific_force_b.is_some()),
+            mean_rotor_speed: {
+                let speeds: Vec<f64> = data
+                    .points
+                    .iter()
+                    .flat_map(|fp| {
+                        let s = &data.signals[fp.log];
+                        s.rotors(&s.omega_sq, fp.k).iter().map(|w| w.max(0.0).sqrt())
+                    })
+                    .collect();
+                speeds.iter().sum::<f64>() / speeds.len().max(1) as f64
+            },
             thrust_capacity_n: data
                 .points
                 .iter()
@@ -518,6 +558,17 @@ impl<'a> Library<'a> {
         for a in 0..3 {
             t.push(Term::ForceBias(a));
             t.push(Term::TorqueBias(a));
+        }
+        // thrust ratios that vary with a signal (energy is the named voltage sag's, heights the
+        // named ground laws')
+        t.push(Term::ThrustWithRotorSpeed(false));
+        for sig in [
+            Signal::HorizontalSpeedSquared,
+            Signal::Speed,
+            Signal::VelocityBodyZ,
+            Signal::Time,
+        ] {
+            t.push(Term::ThrustWith(sig, false));
         }
         for (sig, _) in &self.generic {
             if (*sig == Signal::MeanTilt || *sig == Signal::MeanTiltRate) && !self.all_tilt {
@@ -748,6 +799,29 @@ impl<'a> Library<'a> {
             },
             Term::TorqueBias(a) => free(Col::Axis(3 + a, vec![1.0; len])),
             Term::ForceBias(a) => free(Col::Axis(a, vec![1.0; len])),
+            Term::ThrustWith(sig, mean_kept) => {
+                let mean = if mean_kept { 0.0 } else { self.signal_mean(sig) };
+                free(self.per_point(wind_w, |s, k, ctx| {
+                    let x = sig.value(s, k) - mean;
+                    let mut w = Wrench::default();
+                    for i in 0..ctx.omega_sq.len() {
+                        w += ctx.unit_thrust_wrench(i) * x;
+                    }
+                    w
+                }))
+            }
+            Term::ThrustWithRotorSpeed(mean_kept) => {
+                let w_mean = self.mean_rotor_speed;
+                let centre = if mean_kept { 0.0 } else { w_mean };
+                free(self.per_point(wind_w, |_, _, ctx| {
+                    let mut w = Wrench::default();
+                    for i in 0..ctx.omega_sq.len() {
+                        let x = (ctx.omega_sq[i].max(0.0).sqrt() - centre) / w_mean.max(1e-9);
+                        w += ctx.unit_thrust_wrench(i) * x;
+                    }
+                    w
+                }))
+            }
             Term::Generic(sig, a) => free(Col::Axis(a, self.signal(sig).to_vec())),
             Term::GenericWithMean(sig, a) => {
                 let (mean, v) = (self.signal_mean(sig), self.signal(sig));
@@ -877,7 +951,10 @@ impl<'a> Library<'a> {
                 c(0),
                 "N",
             )],
-            Term::Generic(..) | Term::GenericWithMean(..) => {
+            Term::Generic(..)
+            | Term::GenericWithMean(..)
+            | Term::ThrustWith(..)
+            | Term::ThrustWithRotorSpeed(_) => {
                 vec![param("coefficient", c(0), "N or N m per signal unit")]
             }
             Term::ThrustCoefficient => vec![
@@ -931,7 +1008,9 @@ impl<'a> Library<'a> {
             | Term::TorqueBias(_)
             | Term::ForceBias(_)
             | Term::Generic(..)
-            | Term::GenericWithMean(..) => Ok(()),
+            | Term::GenericWithMean(..)
+            | Term::ThrustWith(..)
+            | Term::ThrustWithRotorSpeed(_) => Ok(()),
             Term::ThrustCoefficient => within(v(1), 0.5, 1.5, "thrust factor"),
             Term::Mass => within(v(0) / g.mass_kg, 0.5, 2.0, "mass / nominal"),
             // a damaged rotor loses thrust: a factor above 1 is not this effect

@@ -458,7 +458,9 @@ pub fn identified_model(id: &Identification) -> (VehicleConfig, EffectsConfig) {
             Term::TorqueBias(_)
             | Term::ForceBias(_)
             | Term::Generic(..)
-            | Term::GenericWithMean(..) => {}
+            | Term::GenericWithMean(..)
+            | Term::ThrustWith(..)
+            | Term::ThrustWithRotorSpeed(_) => {}
         }
     }
     if let Some((w, _)) = id.selection.wind {

@@ -124,7 +124,8 @@ impl<'a> Scorer<'a> {
             return c.clone();
         }
         let c = self.lib.columns(&s.term, &s.theta, wind);
-        if !s.term.is_generic() && self.lib.is_smoothed() {
+        // single-axis generic columns are cheap to rebuild and many: not kept
+        if !matches!(s.term, Term::Generic(..) | Term::GenericWithMean(..)) && self.lib.is_smoothed() {
             self.cache.insert(k, c.clone());
         }
         c

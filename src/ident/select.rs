@@ -435,24 +435,16 @@ impl Search<'_, '_> {
     /// that is the mean of a force growing with speed squared) is dropped: with the generic terms
     /// keeping their means the model explains as much without it.
     fn drop_offsets_of_generic_terms(&mut self) {
-        if !self
-            .model
-            .terms
-            .iter()
-            .any(|s| matches!(s.term, Term::Generic(..)))
-        {
+        if !self.model.terms.iter().any(|s| s.term.with_mean() != s.term) {
             return;
         }
         let with_means = |m: &Model| Model {
             terms: m
                 .terms
                 .iter()
-                .map(|s| match s.term {
-                    Term::Generic(sig, a) => Selected {
-                        term: Term::GenericWithMean(sig, a),
-                        theta: Vec::new(),
-                    },
-                    _ => s.clone(),
+                .map(|s| Selected {
+                    term: s.term.with_mean(),
+                    theta: s.theta.clone(),
                 })
                 .collect(),
             wind_w: m.wind_w,
@@ -493,7 +485,8 @@ impl Search<'_, '_> {
 
     /// A name must win on held-out data against the best generic term: each named term is
     /// swapped for every generic term (signals centred, and with their mean kept, since a named
-    /// effect also explains a mean), and one that explains at least as much replaces it.
+    /// effect also explains a mean), and one that explains nearly as much (the [`AMBIGUITY`]
+    /// fraction: the two cannot be told apart) replaces it.
     fn challenge_names_with_generic_terms(&mut self) {
         let generic: Vec<Term> = self
             .scorer
@@ -501,10 +494,7 @@ impl Search<'_, '_> {
             .terms()
             .into_iter()
             .filter(Term::is_generic)
-            .flat_map(|t| match t {
-                Term::Generic(sig, a) => vec![t, Term::GenericWithMean(sig, a)],
-                _ => vec![t],
-            })
+            .flat_map(|t| [t, t.with_mean()])
             .collect();
         for t in self.named_terms() {
             let reduced = self.model.without(&t);
@@ -529,7 +519,7 @@ impl Search<'_, '_> {
                 }
             }
             if let Some((gain, g)) = best
-                && gain >= named
+                && gain >= AMBIGUITY * named
             {
                 self.rejected.push((
                     t.label(),

@@ -560,7 +560,15 @@ fn run(mut cli: Cli) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
             setup,
         } => {
             let world = declared_world(world.as_deref(), &cli.config)?;
-            identify(&config, &logs, &vehicle, world, &out, refly.as_deref(), &setup)?
+            identify(
+                &config,
+                &logs,
+                &vehicle,
+                world,
+                &out,
+                refly.as_deref(),
+                &setup,
+            )?
         }
         Command::Bench {
             json,

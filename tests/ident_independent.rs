@@ -387,3 +387,67 @@ fn every_hexarotor_case_stays_over_its_height_band() {
         "the path must cross the box edge: {over_box_partial}"
     );
 }
+
+/// The exact effects (sorted labels) and ambiguities each case must give, world given as a
+/// `[world]` file. The truth is this file's own plant (tests/truth), written apart from
+/// src/model/terms and src/physics/unmodelled. Expected lists come from the physics of each
+/// case: a wind acts through the plant's drag laws (rotor drag for the hexarotor; parasitic and
+/// rotor drag for the quadrotor), and a thrust-scale error (mass or c_f) is one name with the
+/// other reading ambiguous. Two cases are known to fail and are only in the benchmark:
+/// `outside-thrust-curve-2.3` (named `mass`) and `outside-hub-quadratic-drag` (named
+/// `body_drag` and `inflow`): see docs/identify.md, "Independent benchmark".
+/// (effects, (effect, ambiguous alternative) pairs) of a case.
+type Expectation = (Vec<&'static str>, Vec<(&'static str, &'static str)>);
+
+fn exact_expectation(case: &str) -> Option<Expectation> {
+    let thrust_scale = |n: &'static str, other: &'static str| Some((vec![n], vec![(n, other)]));
+    match case {
+        "outside-thrust-curve-2.3" | "outside-hub-quadratic-drag" => None,
+        "mass" => thrust_scale("mass", "thrust_coefficient"),
+        "thrust-coefficient" => thrust_scale("thrust_coefficient", "mass"),
+        "wind-rotor-drag" => Some((vec!["rotor_drag", "wind"], vec![])),
+        "quad-fan-4.2" | "quad-fan-6.1" | "quad-fan-8.5" => {
+            Some((vec!["body_drag", "rotor_drag", "wind"], vec![]))
+        }
+        _ => Some((Vec::new(), vec![])),
+    }
+}
+
+#[test]
+fn every_case_gets_exactly_its_effects_and_ambiguities_over_a_world_file() {
+    let root = std::env::temp_dir().join(format!("tiltsim-truth-{}", std::process::id()));
+    let mut failures = Vec::new();
+    for case in cases::all_cases() {
+        let Some((effects, ambiguous)) = exact_expectation(&case.name) else {
+            continue;
+        };
+        let o = run_case(&case, &root.join(&case.name), true);
+        assert!(o.error.is_none(), "{}: {:?}", case.name, o.error);
+        let mut named: Vec<String> = o.named.iter().map(|(n, r, _)| label(n, *r)).collect();
+        named.sort();
+        let mut want: Vec<String> = if effects.is_empty() {
+            case.expected.iter().map(|(n, r)| label(n, *r)).collect()
+        } else {
+            effects.iter().map(|s| s.to_string()).collect()
+        };
+        want.sort();
+        let mut amb: Vec<(String, String)> = o
+            .named
+            .iter()
+            .flat_map(|(n, _, a)| a.iter().map(move |x| (n.clone(), x.clone())))
+            .collect();
+        amb.sort();
+        let want_amb: Vec<(String, String)> = ambiguous
+            .iter()
+            .map(|(a, b)| (a.to_string(), b.to_string()))
+            .collect();
+        if named != want || amb != want_amb {
+            failures.push(format!(
+                "{}: named {named:?} (want {want:?}), ambiguous {amb:?} (want {want_amb:?}); {}",
+                case.name, o.conclusion
+            ));
+        }
+    }
+    let _ = std::fs::remove_dir_all(&root);
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}

@@ -96,9 +96,11 @@ fn two_effects_in_two_logs_ground_law_and_damaged_rotor() {
 }
 
 #[test]
-fn mass_and_thrust_coefficient_cannot_be_told_apart_in_hover() {
-    // pure hover: the thrust moments cancel, so a c_f error and a mass error leave the same
-    // residual; the report must say so instead of guessing
+fn a_thrust_scale_error_in_pure_hover_is_not_named() {
+    // pure hover: the thrust moments cancel and the thrust is m g throughout, so a c_f error
+    // leaves a constant vertical force, which a mass error, an accelerometer z bias or any
+    // constant force would leave as well: the report must not guess a name, and must say that
+    // the residual is a constant on fz
     let config = truth("[plant.unmodelled]\nthrust_coefficient_factor = 0.92\n");
     let hover = {
         let mut m = speed_ramps();
@@ -108,26 +110,24 @@ fn mass_and_thrust_coefficient_cannot_be_told_apart_in_hover() {
     let log = fly_log(&config, &hover, Setup::Reference);
     let r = identify("hover-ambiguity", &[log], &config);
     show(&r);
-    assert_eq!(r.effects.len(), 1, "{:?}", r.effects);
-    let e = &r.effects[0];
-    let other = if e.name == "mass" {
-        "thrust_coefficient"
-    } else {
-        "mass"
-    };
+    assert!(r.effects.is_empty(), "{:?}", r.effects);
     assert!(
-        e.name == "mass" || e.name == "thrust_coefficient",
-        "a thrust-scale effect, got {}",
-        e.name
+        r.rejected
+            .iter()
+            .any(|(l, why)| (l == "mass" || l == "thrust_coefficient") && why.contains("generic")),
+        "{:?}",
+        r.rejected
     );
     assert!(
-        e.ambiguous_with.iter().any(|a| a == other),
-        "{} must be flagged as indistinguishable from {other}: {:?}",
-        e.name,
-        e.ambiguous_with
+        r.unexplained
+            .correlates_with
+            .iter()
+            .any(|c| c.starts_with("fz ~ constant")),
+        "{:?}",
+        r.unexplained.correlates_with
     );
     let md = std::fs::read_to_string(temp_dir_report("hover-ambiguity")).unwrap_or_default();
-    assert!(md.contains("cannot be told apart"), "{md}");
+    assert!(md.contains("No unmodelled effect found"), "{md}");
 }
 
 /// report.md of the run named `name` (written by [`identify`]).

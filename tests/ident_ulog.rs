@@ -107,7 +107,7 @@ fn esc_status_flight_reads_with_rotor_speeds_and_a_descent() {
 }
 
 #[test]
-fn quadrotor_without_gps_reads_with_every_row_excluded_for_its_horizontal_state() {
+fn quadrotor_without_gps_reads_with_its_horizontal_state_marked_unknown() {
     let (log, info) = read_ulog(
         &data("quadrotor_local.ulg"),
         &vehicle("px4-quad-local.toml"),
@@ -142,10 +142,17 @@ fn quadrotor_without_gps_reads_with_every_row_excluded_for_its_horizontal_state(
     );
     let u_h = 0.657;
     assert!((4.0 * map.thrust_n(u_h) - info.vehicle.mass_kg * 9.81).abs() < 0.5);
-    // no GPS fix: every row excluded with the reason, horizontal cells NaN (not invented)
-    assert_eq!(log.excluded.len(), log.len());
-    assert!(log.excluded.iter().all(|(_, r)| r.contains("xy_valid = 0")));
-    assert!(log.required("x").iter().all(|x| x.is_nan()));
+    // no GPS fix, but an accelerometer: the rows are kept, the horizontal state is set to 0 and
+    // the log says it is unknown (identify then leaves out every velocity-dependent term)
+    let note = log
+        .metadata
+        .iter()
+        .find(|(k, _)| k == tiltsim::log::HORIZONTAL_MOTION_KEY)
+        .map(|(_, v)| v.clone())
+        .unwrap_or_default();
+    assert!(note.contains("1848 of 1848 rows"), "{note}");
+    assert!(log.excluded.iter().all(|(_, r)| !r.contains("xy_valid")));
+    assert!(log.required("x").iter().all(|x| *x == 0.0));
     assert!(
         log.required("z").iter().all(|x| x.is_finite()),
         "vertical state is valid"
@@ -220,7 +227,7 @@ fn identify_runs_end_to_end_on_the_esc_status_flight() {
 }
 
 #[test]
-fn identify_on_the_flight_without_gps_says_why_it_cannot_fit() {
+fn identify_on_the_flight_without_gps_reports_without_velocity_terms() {
     let out = scratch("local");
     let (ok, _, err) = tiltsim(&[
         "identify",
@@ -231,12 +238,19 @@ fn identify_on_the_flight_without_gps_says_why_it_cannot_fit() {
         "--out",
         out.to_str().unwrap(),
     ]);
-    assert!(!ok);
-    assert!(err.contains("1848 rows, 1848 excluded"), "{err}");
-    assert!(err.contains("not enough usable data"), "{err}");
+    assert!(ok, "{err}");
     assert!(!err.contains("panicked"), "{err}");
-    let info = std::fs::read_to_string(out.join("quadrotor_local.ulog.json")).unwrap();
-    assert!(info.contains("xy_valid = 0"));
+    let text = std::fs::read_to_string(out.join("report.json")).unwrap();
+    let r: serde_json::Value = serde_json::from_str(&text).unwrap();
+    // without horizontal motion no drag, inflow or wind can be named
+    for e in r["effects"].as_array().unwrap() {
+        let name = e["name"].as_str().unwrap();
+        assert!(
+            !["rotor_drag", "body_drag", "inflow", "wind"].contains(&name),
+            "{name}"
+        );
+    }
+    assert!(r["fit_points"].as_u64().unwrap() > 100, "{text}");
 }
 
 #[test]

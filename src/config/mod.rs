@@ -342,7 +342,10 @@ pub fn world_of_files(files: &[&Path]) -> Result<Option<(WorldConfig, String)>, 
     if named.is_empty() {
         return Ok(None);
     }
-    Ok(Some((from_sources(&as_refs(&sources))?.world, named.join(", "))))
+    Ok(Some((
+        from_sources(&as_refs(&sources))?.world,
+        named.join(", "),
+    )))
 }
 
 /// A world file: its `[world]` section alone (ground plane at `ground_z_m`, default 0, and its
@@ -359,9 +362,7 @@ pub fn read_world_file(path: &Path) -> Result<WorldConfig, ConfigError> {
                     .into(),
         }]));
     };
-    world
-        .entry("ground_z_m")
-        .or_insert(Value::Float(0.0));
+    world.entry("ground_z_m").or_insert(Value::Float(0.0));
     let mut doc = Table::new();
     doc.insert("world".into(), Value::Table(world));
     let origins = Origins::new(&name);

@@ -71,6 +71,22 @@ impl Signal {
         Signal::Energy,
     ];
 
+    /// Whether the signal needs the velocity (all of it: a body component mixes the horizontal
+    /// ones in).
+    pub fn uses_velocity(self) -> bool {
+        matches!(
+            self,
+            Signal::VelocityBodyX
+                | Signal::VelocityBodyY
+                | Signal::VelocityBodyZ
+                | Signal::Speed
+                | Signal::VelocityBodyXSquared
+                | Signal::VelocityBodyYSquared
+                | Signal::VelocityBodyZSquared
+                | Signal::HorizontalSpeedSquared
+        )
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Signal::VelocityBodyX => "v_x (body)",
@@ -327,7 +343,8 @@ impl Term {
         match *self {
             Term::Generic(sig, a) => Term::GenericWithMean(sig, a),
             Term::ThrustWith(sig, _) => Term::ThrustWith(sig, true),
-            Term::ThrustWithRotorSpeed(_) => Term::ThrustWithRotorSpeed(true),
+            // w_i / w_mean is about 1 for every rotor: with its mean kept it would be a thrust-scale
+            // error (mass, c_f) under another name
             t => t,
         }
     }
@@ -417,6 +434,8 @@ pub struct Library<'a> {
     thrust_capacity_n: f64,
     /// Mean rotor speed over the fit points and rotors, rad/s.
     mean_rotor_speed: f64,
+    /// Every log knows its horizontal motion (else velocity-dependent terms are left out).
+    horizontal_motion_known: bool,
     /// Whether columns are smoothed over the window like the residual (the default), or only
     /// evaluated at the window centre (a cheap approximation for searching nonlinear
     /// parameters; the selected value is then refined and scored with smoothed columns).
@@ -494,13 +513,16 @@ impl<'a> Library<'a> {
             },
             all_tilt: data.signals.iter().all(|s| s.has_tilt),
             all_accelerometer: data.signals.iter().all(|s| s.specific_force_b.is_some()),
+            horizontal_motion_known: data.signals.iter().all(|s| s.horizontal_motion_known),
             mean_rotor_speed: {
                 let speeds: Vec<f64> = data
                     .points
                     .iter()
                     .flat_map(|fp| {
                         let s = &data.signals[fp.log];
-                        s.rotors(&s.omega_sq, fp.k).iter().map(|w| w.max(0.0).sqrt())
+                        s.rotors(&s.omega_sq, fp.k)
+                            .iter()
+                            .map(|w| w.max(0.0).sqrt())
                     })
                     .collect();
                 speeds.iter().sum::<f64>() / speeds.len().max(1) as f64
@@ -527,6 +549,7 @@ impl<'a> Library<'a> {
     /// Every term this data can speak about.
     pub fn terms(&self) -> Vec<Term> {
         let mut t = Vec::new();
+        let horizontal = self.horizontal_motion_known;
         // without an accelerometer there is no accelerometer bias: a constant force is generic
         if self.all_accelerometer {
             t.push(Term::AccelBias);
@@ -535,15 +558,16 @@ impl<'a> Library<'a> {
             Term::ThrustCoefficient,
             Term::Mass,
             Term::ComOffset,
-            Term::RotorDrag,
-            Term::BodyDrag,
-            Term::Inflow,
             Term::GroundCheesemanBennett,
             Term::GroundSanchezCuevas,
             Term::Ceiling,
             Term::MotorLag,
             Term::VoltageSag,
         ]);
+        // drag and inflow need the air velocity: all three components
+        if horizontal {
+            t.extend([Term::RotorDrag, Term::BodyDrag, Term::Inflow]);
+        }
         for i in 0..self.n {
             t.push(Term::RotorThrustLoss(i));
             if self.all_tilt {
@@ -559,19 +583,23 @@ impl<'a> Library<'a> {
             t.push(Term::ForceBias(a));
             t.push(Term::TorqueBias(a));
         }
-        // thrust ratios that vary with a signal (energy is the named voltage sag's, heights the
-        // named ground laws')
+        // thrust ratios that vary with a signal (energy and time are the named voltage sag's,
+        // heights the named ground laws')
         t.push(Term::ThrustWithRotorSpeed(false));
         for sig in [
             Signal::HorizontalSpeedSquared,
             Signal::Speed,
             Signal::VelocityBodyZ,
-            Signal::Time,
         ] {
-            t.push(Term::ThrustWith(sig, false));
+            if horizontal {
+                t.push(Term::ThrustWith(sig, false));
+            }
         }
         for (sig, _) in &self.generic {
             if (*sig == Signal::MeanTilt || *sig == Signal::MeanTiltRate) && !self.all_tilt {
+                continue;
+            }
+            if !horizontal && sig.uses_velocity() {
                 continue;
             }
             for a in 0..6 {
@@ -585,6 +613,11 @@ impl<'a> Library<'a> {
     /// have needed more force than the rotors gave.
     pub fn thrust_capacity_n(&self) -> f64 {
         self.thrust_capacity_n
+    }
+
+    /// Whether every log knows its horizontal motion (drag and wind need it).
+    pub fn horizontal_motion_known(&self) -> bool {
+        self.horizontal_motion_known
     }
 
     pub fn is_smoothed(&self) -> bool {
@@ -800,7 +833,11 @@ impl<'a> Library<'a> {
             Term::TorqueBias(a) => free(Col::Axis(3 + a, vec![1.0; len])),
             Term::ForceBias(a) => free(Col::Axis(a, vec![1.0; len])),
             Term::ThrustWith(sig, mean_kept) => {
-                let mean = if mean_kept { 0.0 } else { self.signal_mean(sig) };
+                let mean = if mean_kept {
+                    0.0
+                } else {
+                    self.signal_mean(sig)
+                };
                 free(self.per_point(wind_w, |s, k, ctx| {
                     let x = sig.value(s, k) - mean;
                     let mut w = Wrench::default();
@@ -946,11 +983,7 @@ impl<'a> Library<'a> {
                 c(0),
                 "N m",
             )],
-            Term::ForceBias(a) => vec![param(
-                &format!("force_{}_n", AXIS_LETTER[a]),
-                c(0),
-                "N",
-            )],
+            Term::ForceBias(a) => vec![param(&format!("force_{}_n", AXIS_LETTER[a]), c(0), "N")],
             Term::Generic(..)
             | Term::GenericWithMean(..)
             | Term::ThrustWith(..)

@@ -276,9 +276,8 @@ pub fn build(id: &Identification) -> Report {
     // axes the log cannot inform are left out (NaN, null in report.json; the reason is listed)
     let informed = |a: usize, x: f64| if data.axes[a].informed { x } else { f64::NAN };
     let before: [f64; 6] = std::array::from_fn(|a| informed(a, rmse(y.iter().map(|v| v[a]))));
-    let after: [f64; 6] = std::array::from_fn(|a| {
-        informed(a, rmse(y.iter().zip(pred).map(|(v, p)| v[a] - p[a])))
-    });
+    let after: [f64; 6] =
+        std::array::from_fn(|a| informed(a, rmse(y.iter().zip(pred).map(|(v, p)| v[a] - p[a]))));
     let reduction: [f64; 6] = std::array::from_fn(|a| {
         if before[a] > 0.0 {
             100.0 * (1.0 - after[a] / before[a])
@@ -540,7 +539,10 @@ pub fn markdown(r: &Report) -> String {
             excluded
         );
     }
-    let _ = writeln!(s, "\nDeclared proximity effect (part of the nominal model, not a discovery):\n");
+    let _ = writeln!(
+        s,
+        "\nDeclared proximity effect (part of the nominal model, not a discovery):\n"
+    );
     for l in &r.logs {
         let _ = writeln!(s, "* {}: {}", l.file, l.proximity_source);
     }
@@ -554,7 +556,7 @@ pub fn markdown(r: &Report) -> String {
     if r.effects.is_empty() {
         let _ = writeln!(
             s,
-            "No unmodelled effect found: no candidate beat the noise on held-out data.\n"
+            "No unmodelled effect found: no named effect beat the noise and the best generic term on held-out data.\n"
         );
     } else {
         let _ = writeln!(
@@ -603,7 +605,10 @@ pub fn markdown(r: &Report) -> String {
         r.heldout
     );
     for (axis, why) in &r.axes_not_informed {
-        let _ = writeln!(s, "Axis {axis} is left out of the selection and the RMSE: {why}.\n");
+        let _ = writeln!(
+            s,
+            "Axis {axis} is left out of the selection and the RMSE: {why}.\n"
+        );
     }
     let _ = writeln!(
         s,

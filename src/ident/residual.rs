@@ -96,7 +96,11 @@ fn std_dev(x: impl Iterator<Item = f64> + Clone) -> f64 {
 
 /// Which axes the log informs: torque axes whose measured torque (J omega_dot + omega x J omega)
 /// the modelled actuators cannot have produced carry no information about the model.
-fn axis_information(model_tau: &[Vec3], measured_tau: &[Vec3], noise: &[f64; 6]) -> [AxisInformation; 6] {
+fn axis_information(
+    model_tau: &[Vec3],
+    measured_tau: &[Vec3],
+    noise: &[f64; 6],
+) -> [AxisInformation; 6] {
     std::array::from_fn(|a| {
         if a < 3 {
             return AxisInformation {
@@ -107,7 +111,9 @@ fn axis_information(model_tau: &[Vec3], measured_tau: &[Vec3], noise: &[f64; 6])
         let k = a - 3;
         let model = std_dev(model_tau.iter().map(|t| t[k]));
         let measured = std_dev(measured_tau.iter().map(|t| t[k]));
-        if model < UNINFORMED_MODEL_SHARE * measured && measured > UNINFORMED_MEASURED_NOISE * noise[a] {
+        if model < UNINFORMED_MODEL_SHARE * measured
+            && measured > UNINFORMED_MEASURED_NOISE * noise[a]
+        {
             AxisInformation {
                 informed: false,
                 reason: Some(format!(
@@ -279,8 +285,13 @@ impl<'a> FitData<'a> {
             noise.residual[a].max(floor)
         });
         let axes = axis_information(&model_tau, &measured_taus, &noise_scale);
-        let weights =
-            std::array::from_fn(|a| if axes[a].informed { 1.0 / noise_scale[a] } else { 0.0 });
+        let weights = std::array::from_fn(|a| {
+            if axes[a].informed {
+                1.0 / noise_scale[a]
+            } else {
+                0.0
+            }
+        });
         let (blocks, block_spans) = make_blocks(signals, &points, layout.blocks);
         FitData {
             signals,

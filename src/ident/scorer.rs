@@ -67,7 +67,6 @@ impl Model {
     }
 }
 
-
 /// Scores models on one data set.
 pub struct Scorer<'a> {
     pub lib: &'a Library<'a>,
@@ -125,7 +124,9 @@ impl<'a> Scorer<'a> {
         }
         let c = self.lib.columns(&s.term, &s.theta, wind);
         // single-axis generic columns are cheap to rebuild and many: not kept
-        if !matches!(s.term, Term::Generic(..) | Term::GenericWithMean(..)) && self.lib.is_smoothed() {
+        if !matches!(s.term, Term::Generic(..) | Term::GenericWithMean(..))
+            && self.lib.is_smoothed()
+        {
             self.cache.insert(k, c.clone());
         }
         c
@@ -188,7 +189,13 @@ impl<'a> Scorer<'a> {
     }
 
     /// Fitted sum of squares of the base plus `term` at `theta`, over all data.
-    pub fn fitted_extended(&mut self, base: &BaseFit, term: Term, theta: &[f64], wind: &Vec3) -> f64 {
+    pub fn fitted_extended(
+        &mut self,
+        base: &BaseFit,
+        term: Term,
+        theta: &[f64],
+        wind: &Vec3,
+    ) -> f64 {
         let c = self.lib.columns(&term, theta, wind);
         let all = 0..self.data.len();
         let (p, q) = (base.a.cols.len(), c.free.len());
@@ -387,4 +394,3 @@ pub struct BaseFit {
     xty: DVector<f64>,
     yty: f64,
 }
-

@@ -343,7 +343,7 @@ impl Search<'_, '_> {
     /// its held-out score in one least-squares fit; for body drag it is searched from that
     /// estimate. A model that already holds a drag law without wind gets the wind alone.
     fn wind_trials(&mut self) -> Vec<Trial> {
-        if self.model.wind_w.is_some() {
+        if self.model.wind_w.is_some() || !self.scorer.lib.horizontal_motion_known() {
             return Vec::new();
         }
         let mut out = Vec::new();
@@ -435,7 +435,12 @@ impl Search<'_, '_> {
     /// that is the mean of a force growing with speed squared) is dropped: with the generic terms
     /// keeping their means the model explains as much without it.
     fn drop_offsets_of_generic_terms(&mut self) {
-        if !self.model.terms.iter().any(|s| s.term.with_mean() != s.term) {
+        if !self
+            .model
+            .terms
+            .iter()
+            .any(|s| s.term.with_mean() != s.term)
+        {
             return;
         }
         let with_means = |m: &Model| Model {
@@ -509,11 +514,7 @@ impl Search<'_, '_> {
                     term: *g,
                     theta: Vec::new(),
                 });
-                let gain = log_gain(
-                    self.scorer.data,
-                    &base,
-                    &Score::of(&self.scorer.cv(&m).0),
-                );
+                let gain = log_gain(self.scorer.data, &base, &Score::of(&self.scorer.cv(&m).0));
                 if best.is_none_or(|(b, _)| gain > b) {
                     best = Some((gain, *g));
                 }
@@ -568,7 +569,9 @@ fn added_coefficients(trial: &Trial) -> (usize, Vec<f64>) {
         .sum();
     (
         offset,
-        (offset..offset + count).map(|i| trial.cv.theta[i]).collect(),
+        (offset..offset + count)
+            .map(|i| trial.cv.theta[i])
+            .collect(),
     )
 }
 
@@ -591,7 +594,13 @@ fn wind_needed(scorer: &mut Scorer, trial: &Trial) -> Result<(), String> {
     // its size against its jackknife standard error (the wind re-fitted without each block)
     let along = wind / wind.norm().max(1e-12);
     let folds: Vec<Vec<f64>> = (0..scorer.data.blocks.len())
-        .map(|b| vec![scorer.profile_wind(&trial.model, Some(b), 25, Some(wind)).dot(&along)])
+        .map(|b| {
+            vec![
+                scorer
+                    .profile_wind(&trial.model, Some(b), 25, Some(wind))
+                    .dot(&along),
+            ]
+        })
         .collect();
     let t_wind = wind.norm() / jackknife(&folds)[0].max(1e-300);
     if t_wind < MIN_T {

@@ -5,12 +5,12 @@
 use nalgebra::{Quaternion, UnitQuaternion};
 
 use super::{DeclaredWorld, IdentError};
-use crate::model::proximity::ProximityLaw;
-use crate::world::SurfaceBelow;
 use crate::config::VehicleConfig;
 use crate::log::FlightLog;
 use crate::model::energy::total_power;
+use crate::model::proximity::ProximityLaw;
 use crate::model::{Geometry, Mat3, Vec3};
+use crate::world::SurfaceBelow;
 
 /// Where the rotor thrusts come from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -115,6 +115,9 @@ pub struct Signals {
     pub has_lambda: bool,
     /// Where lambda_i and the hub heights come from.
     pub proximity: ProximitySource,
+    /// Whether the horizontal position and velocity are known (a ULog without a GPS fix has
+    /// them only vertically).
+    pub horizontal_motion_known: bool,
     /// When lambda_i comes from the world: the surface below each hub (flat like the rotor
     /// arrays) and the law, so that a term that changes a tilt can recompute lambda_i.
     below: Option<(Vec<SurfaceBelow>, ProximityLaw)>,
@@ -264,6 +267,10 @@ impl Signals {
             has_surface_distance: surface_cols.is_some(),
             has_lambda: lambda_cols.is_some(),
             below: None,
+            horizontal_motion_known: !log
+                .metadata
+                .iter()
+                .any(|(k, _)| k == crate::log::HORIZONTAL_MOTION_KEY),
             proximity: match (&lambda_cols, world) {
                 (Some(_), _) => ProximitySource::LogColumns,
                 (None, Some(w)) => ProximitySource::WorldFile(w.source.clone()),

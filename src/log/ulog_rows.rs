@@ -223,10 +223,24 @@ pub fn read_ulog(path: &Path, vehicle: &VehicleConfig) -> Result<(FlightLog, Ulo
     let w = triple(&rate, rate_fields, frames::body_from_frd)?;
     let flags = ["xy_valid", "v_xy_valid", "z_valid", "v_z_valid"];
     let flag_cols: Vec<Option<&[f64]>> = flags.iter().map(|f| pos.topic.field(f)).collect();
+    // with an accelerometer the residual needs no horizontal motion: rows without a horizontal
+    // estimate are kept with it set to 0, and the log says so (velocity-dependent candidates
+    // are then left out by identify)
+    let mut horizontal_unknown = vec![false; rows];
     for (k, &x) in t.iter().enumerate() {
         for (f, c) in flags.iter().zip(&flag_cols) {
             // not bracketed: reported below as "no sample within tolerance"
             let ok = c.is_none_or(|c| pos.flag(c, x).unwrap_or(true));
+            if !ok && accel.is_some() && (*f == "xy_valid" || *f == "v_xy_valid") {
+                let cols = if *f == "xy_valid" {
+                    &mut p[..2]
+                } else {
+                    &mut v[..2]
+                };
+                cols.iter_mut().for_each(|c| c[k] = 0.0);
+                horizontal_unknown[k] = true;
+                continue;
+            }
             if !ok {
                 let (cols, what): (&mut [Vec<f64>], &str) = match *f {
                     "xy_valid" => (
@@ -380,10 +394,19 @@ pub fn read_ulog(path: &Path, vehicle: &VehicleConfig) -> Result<(FlightLog, Ulo
         .filter_map(|k| u.info.get(*k).cloned())
         .collect::<Vec<_>>()
         .join(" ");
-    let metadata = vec![
+    let mut metadata = vec![
         ("source".to_string(), format!("PX4 ULog {file}")),
         ("resampling".to_string(), resampling.clone()),
     ];
+    let unknown = horizontal_unknown.iter().filter(|u| **u).count();
+    if unknown > 0 {
+        metadata.push((
+            crate::log::HORIZONTAL_MOTION_KEY.to_string(),
+            format!(
+                "unknown in {unknown} of {rows} rows (xy_valid or v_xy_valid = 0: no GPS fix); set to 0 there"
+            ),
+        ));
+    }
     let log = FlightLog::from_columns(&file, metadata, columns, excluded)?;
     let info = UlogInfo {
         file,

@@ -206,8 +206,8 @@ pub enum Term {
     /// constant thrust-scale error explains.
     ThrustWith(Signal, bool),
     /// Generic: every rotor's thrust wrench times its own relative speed deviation
-    /// (w_i - w_mean) / w_mean (w_i / w_mean with the mean kept): a thrust that does not grow
-    /// as w_i^2.
+    /// (w_i - w_mean) / w_mean (with the flag, from the nominal hover speed instead of the
+    /// mean): a thrust that does not grow as w_i^2.
     ThrustWithRotorSpeed(bool),
 }
 
@@ -343,8 +343,7 @@ impl Term {
         match *self {
             Term::Generic(sig, a) => Term::GenericWithMean(sig, a),
             Term::ThrustWith(sig, _) => Term::ThrustWith(sig, true),
-            // w_i / w_mean is about 1 for every rotor: with its mean kept it would be a thrust-scale
-            // error (mass, c_f) under another name
+            Term::ThrustWithRotorSpeed(_) => Term::ThrustWithRotorSpeed(true),
             t => t,
         }
     }
@@ -847,9 +846,16 @@ impl<'a> Library<'a> {
                     w
                 }))
             }
-            Term::ThrustWithRotorSpeed(mean_kept) => {
+            Term::ThrustWithRotorSpeed(anchored) => {
+                // centred on the mean speed, or anchored at the nominal level-hover speed (where
+                // the nominal thrust map was fitted): a thrust curve, not a scale error, is zero
+                // there
                 let w_mean = self.mean_rotor_speed;
-                let centre = if mean_kept { 0.0 } else { w_mean };
+                let centre = if anchored {
+                    self.data.geom.omega_rest().sqrt()
+                } else {
+                    w_mean
+                };
                 free(self.per_point(wind_w, |_, _, ctx| {
                     let mut w = Wrench::default();
                     for i in 0..ctx.omega_sq.len() {

@@ -45,6 +45,10 @@ pub const MAX_TERMS: usize = 8;
 const REFINED_PER_STEP: usize = 4;
 /// Candidates checked per step, best first, before the selection stops.
 const CHECKED_PER_STEP: usize = 6;
+/// A named effect may not make any informed axis's held-out sum of squares worse by more than
+/// this fraction: a physical effect that is really there improves, or leaves alone, every axis
+/// it acts on.
+const MAX_AXIS_LOSS: f64 = 0.2;
 /// A nonlinear parameter this close to its search limit (fraction of the range, in the search
 /// coordinate) is not trusted: the optimum may lie outside.
 const EDGE: f64 = 0.01;
@@ -404,7 +408,7 @@ impl Search<'_, '_> {
             {
                 return None;
             }
-            let verdict = check(self.scorer, &trial)
+            let verdict = check(self.scorer, &self.current, &trial)
                 .and_then(|()| nonlinear_significance(self.scorer, &self.model, &trial));
             match verdict {
                 Ok(()) => return Some(trial),
@@ -612,8 +616,28 @@ fn wind_needed(scorer: &mut Scorer, trial: &Trial) -> Result<(), String> {
     Ok(())
 }
 
+/// No informed axis may get clearly worse on held-out data when a named effect is added.
+fn no_axis_worse(data: &FitData, before: &Score, trial: &Trial) -> Result<(), String> {
+    let noise_floor = Thresholds::new(data).noise_gain / data.informed().count().max(1) as f64;
+    for a in data.informed() {
+        let loss = (trial.score.0[a] / before.0[a].max(1e-300)).ln();
+        let loss_noise = (trial.score.0[a] - before.0[a]) * data.noise_units(a);
+        if loss > MAX_AXIS_LOSS && loss_noise > noise_floor {
+            return Err(format!(
+                "makes {} worse on held-out data ({:+.0} %): the effect does not fit that axis",
+                super::residual::AXES[a],
+                100.0 * (loss.exp() - 1.0)
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Significance and plausibility of the term a trial adds.
-fn check(scorer: &mut Scorer, trial: &Trial) -> Result<(), String> {
+fn check(scorer: &mut Scorer, before: &Score, trial: &Trial) -> Result<(), String> {
+    if trial.term.is_none_or(|t| !t.is_generic()) {
+        no_axis_worse(scorer.data, before, trial)?;
+    }
     wind_needed(scorer, trial)?;
     let lib = scorer.lib;
     let Some(term) = trial.term else {

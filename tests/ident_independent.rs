@@ -393,16 +393,16 @@ fn every_hexarotor_case_stays_over_its_height_band() {
 /// src/model/terms and src/physics/unmodelled. Expected lists come from the physics of each
 /// case: a wind acts through the plant's drag laws (rotor drag for the hexarotor; parasitic and
 /// rotor drag for the quadrotor), and a thrust-scale error (mass or c_f) is one name with the
-/// other reading ambiguous. Two cases are known to fail and are only in the benchmark:
-/// `outside-thrust-curve-2.3` (named `mass`) and `outside-hub-quadratic-drag` (named
-/// `body_drag` and `inflow`): see docs/identify.md, "Independent benchmark".
+/// other reading ambiguous. One case is known to fail and is only in the benchmark:
+/// `outside-hub-quadratic-drag`, named `body_drag` (its forces are body drag's; the torques of
+/// the hubs' own motion stay unexplained): see docs/identify.md, "Independent benchmark".
 /// (effects, (effect, ambiguous alternative) pairs) of a case.
 type Expectation = (Vec<&'static str>, Vec<(&'static str, &'static str)>);
 
 fn exact_expectation(case: &str) -> Option<Expectation> {
     let thrust_scale = |n: &'static str, other: &'static str| Some((vec![n], vec![(n, other)]));
     match case {
-        "outside-thrust-curve-2.3" | "outside-hub-quadratic-drag" => None,
+        "outside-hub-quadratic-drag" => None,
         "mass" => thrust_scale("mass", "thrust_coefficient"),
         "thrust-coefficient" => thrust_scale("thrust_coefficient", "mass"),
         "wind-rotor-drag" => Some((vec!["rotor_drag", "wind"], vec![])),

@@ -70,6 +70,12 @@ pub struct ExcludedRows {
     pub first: Vec<(usize, String)>,
 }
 
+/// Speed, thrust share (of the weight) and idle thrust share below which a run of rows at the
+/// start or end of a log is taken as standing on the ground.
+const GROUND_REST_M_S: f64 = 0.2;
+const GROUND_THRUST_SHARE: f64 = 0.9;
+const GROUND_IDLE_SHARE: f64 = 0.5;
+
 /// How many excluded rows are listed by line.
 const LISTED_EXCLUSIONS: usize = 20;
 
@@ -369,11 +375,67 @@ impl Signals {
         if recompute.is_some() {
             s.below = Some((below, law));
         }
+        s.exclude_standing_on_the_ground(geom);
         s.energy_j = match log.column("energy") {
             Some(e) if e.iter().all(|x| x.is_finite()) => e.to_vec(),
             _ => s.integrated_energy(geom.c_tau),
         };
         Ok(s)
+    }
+
+    /// Rows where the vehicle stands on the ground before takeoff or after landing: the runs from
+    /// the log's first (last) row while the vehicle is at rest with less rotor thrust than
+    /// [`GROUND_THRUST_SHARE`] of the weight, when the run begins (ends) with the rotors nearly
+    /// idle (below [`GROUND_IDLE_SHARE`]). The ground then carries the rest, a contact force
+    /// the model does not have. A land detector that clears early, or a log without one, would
+    /// otherwise leave the spool-up in; a hover with a thrust-scale error never starts idle.
+    fn exclude_standing_on_the_ground(&mut self, geom: &Geometry) {
+        let weight = geom.mass_kg * geom.gravity;
+        let thrust = |s: &Signals, k: usize| {
+            geom.body_wrench(
+                s.rotors(&s.omega_sq, k),
+                s.rotors(&s.alpha, k),
+                s.rotors(&s.lambda, k),
+            )
+            .0
+            .norm()
+        };
+        let standing = |s: &Signals, k: usize| {
+            s.v_w[k].norm() < GROUND_REST_M_S && thrust(s, k) < GROUND_THRUST_SHARE * weight
+        };
+        let n = self.len();
+        let forward: Vec<usize> = (0..n).collect();
+        let backward: Vec<usize> = (0..n).rev().collect();
+        for order in [forward, backward] {
+            let Some(&first) = order.first() else {
+                continue;
+            };
+            if thrust(self, first) >= GROUND_IDLE_SHARE * weight {
+                continue;
+            }
+            let run: Vec<usize> = order
+                .iter()
+                .copied()
+                .take_while(|k| standing(self, *k))
+                .collect();
+            for k in run {
+                if !self.usable[k] {
+                    continue;
+                }
+                let share = 100.0 * thrust(self, k) / weight;
+                self.usable[k] = false;
+                self.excluded.count += 1;
+                if self.excluded.first.len() < LISTED_EXCLUSIONS {
+                    self.excluded.first.push((
+                        self.lines[k],
+                        format!(
+                            "standing on the ground (at rest from the log's {} on, thrust {share:.0} % of the weight): ground contact is not modelled",
+                            if k == first || first == 0 { "start" } else { "end" }
+                        ),
+                    ));
+                }
+            }
+        }
     }
 
     /// E(t) = integral of sum_i c_tau w_i^3 (eq. 5.12-5.13), trapezoidal, over usable rows.

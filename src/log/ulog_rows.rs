@@ -267,13 +267,22 @@ pub fn read_ulog(path: &Path, vehicle: &VehicleConfig) -> Result<(FlightLog, Ulo
         if w.iter().any(|c| c[k].is_nan()) {
             note(k, format!("{}: no sample within tolerance", rate.name));
         }
+        // on the ground the contact force carries the vehicle: not in the model. PX4 raises
+        // ground_contact and maybe_landed before landed (and clears them after it on takeoff)
         if let Some(l) = &land
-            && let Some(c) = l.topic.field("landed")
-            && l.held(c, x).is_some_and(|v| v >= 0.5)
+            && let Some(flag) = ["landed", "maybe_landed", "ground_contact"]
+                .into_iter()
+                .find(|f| {
+                    l.topic
+                        .field(f)
+                        .is_some_and(|c| l.held(c, x).is_some_and(|v| v >= 0.5))
+                })
         {
             note(
                 k,
-                "landed (vehicle_land_detected.landed = 1): ground contact is not modelled".into(),
+                format!(
+                    "on the ground (vehicle_land_detected.{flag} = 1): ground contact is not modelled"
+                ),
             );
         }
     }

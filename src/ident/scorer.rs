@@ -18,6 +18,8 @@ use crate::model::Vec3;
 /// with smoothed columns in a narrower bracket.
 const GOLDEN_STEPS: usize = 8;
 const REFINE_STEPS: usize = 7;
+/// Columns of drag terms kept per wind visited (a wind search visits many).
+const WIND_COLUMNS_KEPT: usize = 6;
 
 /// A term in a model with its nonlinear parameters.
 #[derive(Clone, Debug, PartialEq)]
@@ -74,6 +76,8 @@ pub struct Scorer<'a> {
     /// The residual, weighted.
     pub y: Vec<[f64; 6]>,
     cache: HashMap<(Term, Vec<u64>), TermColumns>,
+    /// Cache keys of wind-dependent columns, oldest first.
+    wind_keys: Vec<(Term, Vec<u64>)>,
 }
 
 /// Columns and fixed offset of a model, ready for the normal equations.
@@ -106,6 +110,7 @@ impl<'a> Scorer<'a> {
             data,
             y,
             cache: HashMap::new(),
+            wind_keys: Vec::new(),
         }
     }
 
@@ -123,10 +128,16 @@ impl<'a> Scorer<'a> {
             return c.clone();
         }
         let c = self.lib.columns(&s.term, &s.theta, wind);
-        // single-axis generic columns are cheap to rebuild and many: not kept
-        if !matches!(s.term, Term::Generic(..) | Term::GenericWithMean(..))
-            && self.lib.is_smoothed()
-        {
+        // single-axis generic columns are cheap to rebuild and many: not kept; a wind search
+        // visits many winds: only the latest few of a drag term are kept
+        if uses {
+            self.wind_keys.push(k.clone());
+            if self.wind_keys.len() > WIND_COLUMNS_KEPT {
+                let old = self.wind_keys.remove(0);
+                self.cache.remove(&old);
+            }
+        }
+        if !matches!(s.term, Term::Generic(..) | Term::GenericWithMean(..)) {
             self.cache.insert(k, c.clone());
         }
         c

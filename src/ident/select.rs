@@ -364,9 +364,13 @@ impl Search<'_, '_> {
             });
             let (cv, spans) = self.scorer.cv_with_wind_columns(&base, Term::RotorDrag);
             let p = cv.theta.len();
+            let se = cv.std_errors();
             let k = cv.theta[p - 3];
             let wind = Vec3::new(cv.theta[p - 2] / k, cv.theta[p - 1] / k, 0.0);
-            if wind.iter().all(|x| x.is_finite()) {
+            // a wind the linear fit cannot see (|t| < 2 on both components) is not searched
+            // further through body drag
+            let seen = (p - 2..p).any(|j| (cv.theta[j] / se[j].max(1e-300)).abs() >= 2.0);
+            if wind.iter().all(|x| x.is_finite()) && seen {
                 linear_wind = Some(wind);
                 let mut m = base;
                 m.wind_w = Some(wind);
@@ -381,13 +385,19 @@ impl Search<'_, '_> {
                 });
             }
         }
-        if !self.model.has(&Term::BodyDrag) {
+        if let Some(start) = linear_wind
+            && !self.model.has(&Term::BodyDrag)
+        {
             let base = self.model.with(Selected {
                 term: Term::BodyDrag,
                 theta: Vec::new(),
             });
-            let mut m = base.clone();
-            m.wind_w = Some(self.scorer.profile_wind(&base, None, 60, linear_wind));
+            // searched with centre-only columns (cheap), scored with smoothed ones
+            self.scorer.lib.set_smoothed(false);
+            let wind = self.scorer.profile_wind(&base, None, 40, Some(start));
+            self.scorer.lib.set_smoothed(true);
+            let mut m = base;
+            m.wind_w = Some(wind);
             out.push(self.trial(m, Some(Term::BodyDrag), "wind + body_drag".into(), true));
         }
         out

@@ -73,7 +73,11 @@ fn esc_status_flight_reads_with_rotor_speeds_and_a_descent() {
     );
     // excluded rows carry reasons; the landing at the end is one
     assert!(!log.excluded.is_empty());
-    assert!(log.excluded.iter().any(|(_, r)| r.starts_with("on the ground")));
+    assert!(
+        log.excluded
+            .iter()
+            .any(|(_, r)| r.starts_with("on the ground"))
+    );
     assert_eq!(
         log.excluded.len(),
         info.excluded_by_reason.values().sum::<usize>()

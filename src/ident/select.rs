@@ -352,8 +352,11 @@ impl Search<'_, '_> {
         }
         let mut out = Vec::new();
         if self.model.uses_wind() {
+            // searched with centre-only columns (cheap), scored with smoothed ones
             let mut m = self.model.clone();
+            self.scorer.lib.set_smoothed(false);
             m.wind_w = Some(self.scorer.profile_wind(&self.model, None, 60, None));
+            self.scorer.lib.set_smoothed(true);
             out.push(self.trial(m, None, "wind".into(), true));
         }
         let mut linear_wind = None;

@@ -96,11 +96,10 @@ fn two_effects_in_two_logs_ground_law_and_damaged_rotor() {
 }
 
 #[test]
-fn a_thrust_scale_error_in_pure_hover_is_not_named() {
+fn a_thrust_scale_error_in_pure_hover_is_named_once_with_its_alternatives() {
     // pure hover: the thrust moments cancel and the thrust is m g throughout, so a c_f error
-    // leaves a constant vertical force, which a mass error, an accelerometer z bias or any
-    // constant force would leave as well: the report must not guess a name, and must say that
-    // the residual is a constant on fz
+    // leaves a constant vertical force, which a mass error or an accelerometer z bias would
+    // leave as well: one thrust-scale name, and the report must say what it cannot tell apart
     let config = truth("[plant.unmodelled]\nthrust_coefficient_factor = 0.92\n");
     let hover = {
         let mut m = speed_ramps();
@@ -110,24 +109,23 @@ fn a_thrust_scale_error_in_pure_hover_is_not_named() {
     let log = fly_log(&config, &hover, Setup::Reference);
     let r = identify("hover-ambiguity", &[log], &config);
     show(&r);
-    assert!(r.effects.is_empty(), "{:?}", r.effects);
-    assert!(
-        r.rejected
-            .iter()
-            .any(|(l, why)| (l == "mass" || l == "thrust_coefficient") && why.contains("generic")),
-        "{:?}",
-        r.rejected
-    );
-    assert!(
-        r.unexplained
-            .correlates_with
-            .iter()
-            .any(|c| c.starts_with("fz ~ constant")),
-        "{:?}",
-        r.unexplained.correlates_with
-    );
+    assert_eq!(r.effects.len(), 1, "{:?}", r.effects);
+    let e = &r.effects[0];
+    let other = match e.name.as_str() {
+        "mass" => "thrust_coefficient",
+        "thrust_coefficient" => "mass",
+        name => panic!("a thrust-scale effect, got {name}"),
+    };
+    for alternative in [other, "accel_bias"] {
+        assert!(
+            e.ambiguous_with.iter().any(|a| a == alternative),
+            "{} must be flagged as indistinguishable from {alternative}: {:?}",
+            e.name,
+            e.ambiguous_with
+        );
+    }
     let md = std::fs::read_to_string(temp_dir_report("hover-ambiguity")).unwrap_or_default();
-    assert!(md.contains("No unmodelled effect found"), "{md}");
+    assert!(md.contains("cannot be told apart"), "{md}");
 }
 
 /// report.md of the run named `name` (written by [`identify`]).

@@ -45,6 +45,8 @@ pub const MAX_TERMS: usize = 8;
 const REFINED_PER_STEP: usize = 4;
 /// Candidates checked per step, best first, before the selection stops.
 const CHECKED_PER_STEP: usize = 6;
+/// A generic column this parallel to a named term's is the named law seen through one signal.
+const SAME_DIRECTION: f64 = 0.95;
 /// A named effect may not make any informed axis's held-out sum of squares worse by more than
 /// this fraction: a physical effect that is really there improves, or leaves alone, every axis
 /// it acts on.
@@ -536,8 +538,11 @@ impl Search<'_, '_> {
                     best = Some((gain, *g));
                 }
             }
+            // a generic column parallel to the named law's is that law seen through one signal
+            // (a linear drag along the only axis flown, say): the name stands
             if let Some((gain, g)) = best
                 && gain >= AMBIGUITY * named
+                && self.largest_cosine(t, g) < SAME_DIRECTION
             {
                 self.rejected.push((
                     t.label(),
@@ -556,6 +561,35 @@ impl Search<'_, '_> {
                 self.current = Score::of(&self.scorer.cv(&self.model).0);
             }
         }
+    }
+
+    /// The largest |cosine| between a column of named term `t` (at the model's parameters) and
+    /// the column of generic term `g`, over all points and axes (weighted).
+    fn largest_cosine(&mut self, t: Term, g: Term) -> f64 {
+        let wind = self.model.wind();
+        let Some(selected) = self.model.terms.iter().find(|s| s.term == t).cloned() else {
+            return 0.0;
+        };
+        let named = self.scorer.columns(&selected, &wind);
+        let generic = self.scorer.columns(
+            &Selected {
+                term: g,
+                theta: Vec::new(),
+            },
+            &wind,
+        );
+        let all = 0..self.scorer.data.len();
+        let mut largest: f64 = 0.0;
+        for a in named.free.iter().chain(named.fixed.iter()) {
+            for b in &generic.free {
+                let cos = a.dot(b, all.clone())
+                    / (a.dot(a, all.clone()) * b.dot(b, all.clone()))
+                        .sqrt()
+                        .max(1e-300);
+                largest = largest.max(cos.abs());
+            }
+        }
+        largest
     }
 
     fn named_terms(&self) -> Vec<Term> {

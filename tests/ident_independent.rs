@@ -406,6 +406,9 @@ fn exact_expectation(case: &str) -> Option<Expectation> {
         "mass" => thrust_scale("mass", "thrust_coefficient"),
         "thrust-coefficient" => thrust_scale("thrust_coefficient", "mass"),
         "wind-rotor-drag" => Some((vec!["rotor_drag", "wind"], vec![])),
+        // calm air: the plant's drag is still there; at 1.25 m/s along x the linear rotor drag
+        // is what the data supports (the quadratic part is below the noise)
+        "quad-fan-0.0" => Some((vec!["rotor_drag"], vec![])),
         "quad-fan-4.2" | "quad-fan-6.1" | "quad-fan-8.5" => {
             Some((vec!["body_drag", "rotor_drag", "wind"], vec![]))
         }

@@ -369,6 +369,9 @@ impl Search<'_, '_> {
             });
             let (cv, spans) = self.scorer.cv_with_wind_columns(&base, Term::RotorDrag);
             let p = cv.theta.len();
+            if p < 3 {
+                return out; // no rotor-drag column (cannot happen with a drag law in the library)
+            }
             let se = cv.std_errors();
             let k = cv.theta[p - 3];
             let wind = Vec3::new(cv.theta[p - 2] / k, cv.theta[p - 1] / k, 0.0);

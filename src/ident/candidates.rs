@@ -205,6 +205,9 @@ pub enum Term {
     /// flag is set): a thrust ratio that varies with the signal (e.g. with airspeed), which no
     /// constant thrust-scale error explains.
     ThrustWith(Signal, bool),
+    /// Generic: a force along body axis x or y proportional to the total thrust (a thrust line
+    /// tilted against the body axes); the alternative a wind must beat.
+    ThrustTilt(usize),
     /// Generic: every rotor's thrust wrench times its own relative speed deviation
     /// (w_i - w_mean) / w_mean (with the flag, from the nominal hover speed instead of the
     /// mean): a thrust that does not grow as w_i^2.
@@ -266,6 +269,7 @@ impl Term {
             | Term::Generic(..)
             | Term::GenericWithMean(..)
             | Term::ThrustWith(..)
+            | Term::ThrustTilt(_)
             | Term::ThrustWithRotorSpeed(_) => "generic",
         }
     }
@@ -278,6 +282,7 @@ impl Term {
                 | Term::Generic(..)
                 | Term::GenericWithMean(..)
                 | Term::ThrustWith(..)
+                | Term::ThrustTilt(_)
                 | Term::ThrustWithRotorSpeed(_)
         )
     }
@@ -311,6 +316,9 @@ impl Term {
             Term::TorqueBias(a) => format!("constant torque t{}", AXIS_LETTER[*a]),
             Term::ForceBias(a) => format!("constant force f{}", AXIS_LETTER[*a]),
             Term::ThrustWith(sig, _) => format!("rotor thrust ~ {}", sig.name()),
+            Term::ThrustTilt(a) => {
+                format!("f{} ~ total thrust (thrust line tilted)", AXIS_LETTER[*a])
+            }
             Term::ThrustWithRotorSpeed(_) => "rotor thrust ~ its own speed w_i (not w_i^2)".into(),
             Term::Generic(s, a) | Term::GenericWithMean(s, a) => {
                 format!("{} ~ {}", super::residual::AXES[*a], s.name())
@@ -831,6 +839,14 @@ impl<'a> Library<'a> {
             },
             Term::TorqueBias(a) => free(Col::Axis(3 + a, vec![1.0; len])),
             Term::ForceBias(a) => free(Col::Axis(a, vec![1.0; len])),
+            Term::ThrustTilt(a) => free(self.per_point(wind_w, |_, _, ctx| {
+                let mut e = Vec3::zeros();
+                e[a] = Self::thrust_force(ctx).norm();
+                Wrench {
+                    force_b: e,
+                    torque_b: Vec3::zeros(),
+                }
+            })),
             Term::ThrustWith(sig, mean_kept) => {
                 let mean = if mean_kept {
                     0.0
@@ -993,6 +1009,7 @@ impl<'a> Library<'a> {
             Term::Generic(..)
             | Term::GenericWithMean(..)
             | Term::ThrustWith(..)
+            | Term::ThrustTilt(_)
             | Term::ThrustWithRotorSpeed(_) => {
                 vec![param("coefficient", c(0), "N or N m per signal unit")]
             }
@@ -1049,6 +1066,7 @@ impl<'a> Library<'a> {
             | Term::Generic(..)
             | Term::GenericWithMean(..)
             | Term::ThrustWith(..)
+            | Term::ThrustTilt(_)
             | Term::ThrustWithRotorSpeed(_) => Ok(()),
             Term::ThrustCoefficient => within(v(1), 0.5, 1.5, "thrust factor"),
             Term::Mass => within(v(0) / g.mass_kg, 0.5, 2.0, "mass / nominal"),

@@ -459,6 +459,7 @@ pub fn identified_model(id: &Identification) -> (VehicleConfig, EffectsConfig) {
             | Term::Generic(..)
             | Term::GenericWithMean(..)
             | Term::ThrustWith(..)
+            | Term::ThrustTilt(_)
             | Term::ThrustWithRotorSpeed(_) => {}
         }
     }

@@ -645,6 +645,28 @@ fn wind_needed(scorer: &mut Scorer, trial: &Trial) -> Result<(), String> {
             wind.norm()
         ));
     }
+    // a wind is fixed in W and acts through the drag law; a horizontal force fixed in B,
+    // constant or proportional to the thrust (a thrust line tilted against the IMU), is not a
+    // wind: the wind must explain clearly more than the calm drag with those forces
+    let mut body_force = calm;
+    for term in [
+        Term::ForceBias(0),
+        Term::ForceBias(1),
+        Term::ThrustTilt(0),
+        Term::ThrustTilt(1),
+    ] {
+        body_force = body_force.with(Selected {
+            term,
+            theta: Vec::new(),
+        });
+    }
+    let body_score = Score::of(&scorer.cv(&body_force).0);
+    if !t.passed_by(scorer.data, &body_score, &trial.score) {
+        return Err(format!(
+            "the wind ({:.2} m/s) explains no more than the same drag in calm air plus a horizontal body-frame force (constant, and proportional to the thrust)",
+            wind.norm()
+        ));
+    }
     // its size against its jackknife standard error (the wind re-fitted without each block)
     let along = wind / wind.norm().max(1e-12);
     let folds: Vec<Vec<f64>> = (0..scorer.data.blocks.len())

@@ -263,13 +263,11 @@ fn ned_at_the_boundary_north_west_up_and_heading() {
         g.wait(0.02, |_| None::<()>);
     }
     assert_eq!(g.set_mode(6, 0), MavResult::MAV_RESULT_ACCEPTED);
-    let mut climbing_vz_seen = false;
     let end = std::time::Instant::now() + std::time::Duration::from_secs(8);
     let mut last = None;
     while std::time::Instant::now() < end {
         g.send(&north_west);
         if let Some(p) = g.wait_position(0.05, |_| true) {
-            climbing_vz_seen |= p.vz < 0;
             last = Some(p);
         }
     }
@@ -288,7 +286,6 @@ fn ned_at_the_boundary_north_west_up_and_heading() {
         })
         .unwrap();
     assert!((l.x - 3.0).abs() < 0.1 && (l.y + 2.0).abs() < 0.1, "{l:?}");
-    let _ = climbing_vz_seen;
 }
 
 #[test]

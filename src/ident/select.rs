@@ -69,26 +69,28 @@ impl Score {
     }
 }
 
+/// ln(SSE_before / SSE_after) of every informed axis.
+fn axis_gains<'d>(
+    data: &'d FitData,
+    before: &'d Score,
+    after: &'d Score,
+) -> impl Iterator<Item = f64> + 'd {
+    data.informed().map(|a| {
+        let floor = 1e-12 * before.0[a].max(1e-300);
+        (before.0[a].max(floor) / after.0[a].max(floor)).ln()
+    })
+}
+
 /// The gain from `before` to `after`: the sum over informed axes of ln(SSE_before / SSE_after),
 /// i.e. twice the Gaussian log-likelihood gain per point with an unknown variance per axis.
 /// Each axis counts by its relative improvement, whatever its scale.
 pub fn log_gain(data: &FitData, before: &Score, after: &Score) -> f64 {
-    data.informed()
-        .map(|a| {
-            let floor = 1e-12 * before.0[a].max(1e-300);
-            (before.0[a].max(floor) / after.0[a].max(floor)).ln()
-        })
-        .sum()
+    axis_gains(data, before, after).sum()
 }
 
 /// The largest ln(SSE_before / SSE_after) of one informed axis.
 pub fn best_axis_gain(data: &FitData, before: &Score, after: &Score) -> f64 {
-    data.informed()
-        .map(|a| {
-            let floor = 1e-12 * before.0[a].max(1e-300);
-            (before.0[a].max(floor) / after.0[a].max(floor)).ln()
-        })
-        .fold(f64::NEG_INFINITY, f64::max)
+    axis_gains(data, before, after).fold(f64::NEG_INFINITY, f64::max)
 }
 
 /// The same gain in noise variances.

@@ -23,6 +23,10 @@ use truth::vehicle::Vehicle;
 /// What identify said about one case.
 struct Outcome {
     named: Vec<(String, Option<usize>, Vec<String>)>,
+    /// (effect, parameter, value) of every named effect.
+    parameters: Vec<(String, String, f64)>,
+    /// Generic terms the selection kept (what the unexplained residual follows).
+    generic_terms: Vec<String>,
     conclusion: String,
     rmse: Option<(String, f64, f64)>,
     error: Option<String>,
@@ -66,6 +70,8 @@ fn run_case(case: &Case, dir: &Path, world_mode: bool) -> Outcome {
     let res = cmd.output().expect("run tiltsim");
     let fail = |e: String| Outcome {
         named: vec![],
+        parameters: vec![],
+        generic_terms: vec![],
         conclusion: String::new(),
         rmse: None,
         error: Some(e),
@@ -107,6 +113,19 @@ fn run_case(case: &Case, dir: &Path, world_mode: bool) -> Outcome {
                 .collect()
         })
         .unwrap_or_default();
+    let parameters = j["effects"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .flat_map(|e| {
+            let name = e["name"].as_str().unwrap_or("?").to_string();
+            e["parameters"]
+                .as_object()
+                .into_iter()
+                .flatten()
+                .filter_map(move |(p, v)| Some((name.clone(), p.clone(), v.as_f64()?)))
+        })
+        .collect();
     // Main axis: the one with the largest rmse_before over its noise level.
     let rmse = AXES
         .iter()
@@ -121,8 +140,16 @@ fn run_case(case: &Case, dir: &Path, world_mode: bool) -> Outcome {
         })
         .max_by(|x, y| x.3.total_cmp(&y.3))
         .map(|(ax, b, a, _)| (ax, b, a));
+    let generic_terms = j["unexplained"]["generic_terms"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|t| t.as_str().map(String::from))
+        .collect();
     Outcome {
         named,
+        parameters,
+        generic_terms,
         conclusion: j["conclusion"].as_str().unwrap_or("").to_string(),
         rmse,
         error: None,
@@ -161,7 +188,33 @@ fn score(case: &Case, o: &Outcome) -> (bool, Vec<String>) {
         })
         .map(|(m, mr, _)| label(m, *mr))
         .collect();
-    (all_found && false_labels.is_empty(), false_labels)
+    (
+        all_found && false_labels.is_empty() && parameter_matches(case, o).is_ok(),
+        false_labels,
+    )
+}
+
+/// Ok unless the case expects a parameter value that the outcome does not carry.
+fn parameter_matches(case: &Case, o: &Outcome) -> Result<(), String> {
+    let Some(want) = &case.expected_parameter else {
+        return Ok(());
+    };
+    let got = o
+        .parameters
+        .iter()
+        .find(|(e, p, _)| e == want.effect && p == want.parameter)
+        .map(|(_, _, v)| *v);
+    match got {
+        Some(v) if ((v - want.value) / want.value).abs() <= want.relative_tolerance => Ok(()),
+        Some(v) => Err(format!(
+            "{}.{} = {v:.5}, want {:.5} within {:.0} %",
+            want.effect,
+            want.parameter,
+            want.value,
+            100.0 * want.relative_tolerance
+        )),
+        None => Err(format!("no {}.{}", want.effect, want.parameter)),
+    }
 }
 
 fn selected_cases() -> Vec<Case> {
@@ -389,30 +442,59 @@ fn every_hexarotor_case_stays_over_its_height_band() {
 }
 
 /// The exact effects (sorted labels) and ambiguities each case must give, world given as a
-/// `[world]` file. The truth is this file's own plant (tests/truth), written apart from
-/// src/model/terms and src/physics/unmodelled. Expected lists come from the physics of each
-/// case: a wind acts through the plant's drag laws (rotor drag for the hexarotor; parasitic and
-/// rotor drag for the quadrotor), and a thrust-scale error (mass or c_f) is one name with the
-/// other reading ambiguous. One case is known to fail and is only in the benchmark:
-/// `outside-hub-quadratic-drag`, named `body_drag` (its forces are body drag's; the torques of
-/// the hubs' own motion stay unexplained): see docs/identify.md, "Independent benchmark".
-/// (effects, (effect, ambiguous alternative) pairs) of a case.
-type Expectation = (Vec<&'static str>, Vec<(&'static str, &'static str)>);
+/// `[world]` file, and for an effect outside the library the generic terms that must carry the
+/// residual (the signals it follows). The truth is this file's own plant (tests/truth), written
+/// apart from src/model/terms and src/physics/unmodelled. Expected lists come from the physics of
+/// each case: a wind acts through the plant's drag laws (rotor drag for the hexarotor; parasitic
+/// and rotor drag for the quadrotor), and a thrust-scale error (mass or c_f) is one name with the
+/// other reading ambiguous.
+struct Expectation {
+    effects: Vec<&'static str>,
+    ambiguous: Vec<(&'static str, &'static str)>,
+    generic_terms: Vec<&'static str>,
+}
 
-fn exact_expectation(case: &str) -> Option<Expectation> {
-    let thrust_scale = |n: &'static str, other: &'static str| Some((vec![n], vec![(n, other)]));
+fn exact_expectation(case: &str) -> Expectation {
+    let named = |effects: Vec<&'static str>| Expectation {
+        effects,
+        ambiguous: vec![],
+        generic_terms: vec![],
+    };
+    let thrust_scale = |n: &'static str, other: &'static str| Expectation {
+        ambiguous: vec![(n, other)],
+        ..named(vec![n])
+    };
     match case {
-        "outside-hub-quadratic-drag" => None,
         "mass" => thrust_scale("mass", "thrust_coefficient"),
         "thrust-coefficient" => thrust_scale("thrust_coefficient", "mass"),
-        "wind-rotor-drag" => Some((vec!["rotor_drag", "wind"], vec![])),
+        "wind-rotor-drag" => named(vec!["rotor_drag", "wind"]),
+        // the hubs' drag sums to body drag; their own motion w x r_i damps the yaw rate
+        "hub-quadratic-drag" => Expectation {
+            generic_terms: vec!["tz ~ omega_z"],
+            ..named(vec!["body_drag"])
+        },
+        // translational lift raises each rotor's thrust with the in-plane airspeed squared
+        "outside-translational-lift" => Expectation {
+            generic_terms: vec!["rotor thrust ~ v_x^2 + v_y^2 (body)"],
+            ..named(vec![])
+        },
+        // T ~ w^2.3 around hover: the thrust departs from c_f w^2 along w itself
+        "outside-thrust-curve-2.3" => Expectation {
+            generic_terms: vec!["rotor thrust ~ its own speed w_i (not w_i^2)"],
+            ..named(vec![])
+        },
+        // a flapping moment -k w (a x v) pitches against the body velocity
+        "outside-blade-flapping" => Expectation {
+            generic_terms: vec!["ty ~ v_x (body)", "tx ~ v_y (body)"],
+            ..named(vec![])
+        },
         // calm air: the plant's drag is still there; at 1.25 m/s along x the linear rotor drag
         // is what the data supports (the quadratic part is below the noise)
-        "quad-fan-0.0" => Some((vec!["rotor_drag"], vec![])),
+        "quad-fan-0.0" => named(vec!["rotor_drag"]),
         "quad-fan-4.2" | "quad-fan-6.1" | "quad-fan-8.5" => {
-            Some((vec!["body_drag", "rotor_drag", "wind"], vec![]))
+            named(vec!["body_drag", "rotor_drag", "wind"])
         }
-        _ => Some((Vec::new(), vec![])),
+        _ => named(vec![]),
     }
 }
 
@@ -421,17 +503,15 @@ fn every_case_gets_exactly_its_effects_and_ambiguities_over_a_world_file() {
     let root = std::env::temp_dir().join(format!("tiltsim-truth-{}", std::process::id()));
     let mut failures = Vec::new();
     for case in cases::all_cases() {
-        let Some((effects, ambiguous)) = exact_expectation(&case.name) else {
-            continue;
-        };
+        let want_case = exact_expectation(&case.name);
         let o = run_case(&case, &root.join(&case.name), true);
         assert!(o.error.is_none(), "{}: {:?}", case.name, o.error);
         let mut named: Vec<String> = o.named.iter().map(|(n, r, _)| label(n, *r)).collect();
         named.sort();
-        let mut want: Vec<String> = if effects.is_empty() {
+        let mut want: Vec<String> = if want_case.effects.is_empty() {
             case.expected.iter().map(|(n, r)| label(n, *r)).collect()
         } else {
-            effects.iter().map(|s| s.to_string()).collect()
+            want_case.effects.iter().map(|s| s.to_string()).collect()
         };
         want.sort();
         let mut amb: Vec<(String, String)> = o
@@ -440,7 +520,8 @@ fn every_case_gets_exactly_its_effects_and_ambiguities_over_a_world_file() {
             .flat_map(|(n, _, a)| a.iter().map(move |x| (n.clone(), x.clone())))
             .collect();
         amb.sort();
-        let want_amb: Vec<(String, String)> = ambiguous
+        let want_amb: Vec<(String, String)> = want_case
+            .ambiguous
             .iter()
             .map(|(a, b)| (a.to_string(), b.to_string()))
             .collect();
@@ -449,6 +530,17 @@ fn every_case_gets_exactly_its_effects_and_ambiguities_over_a_world_file() {
                 "{}: named {named:?} (want {want:?}), ambiguous {amb:?} (want {want_amb:?}); {}",
                 case.name, o.conclusion
             ));
+        }
+        if let Err(e) = parameter_matches(&case, &o) {
+            failures.push(format!("{}: {e}", case.name));
+        }
+        for term in &want_case.generic_terms {
+            if !o.generic_terms.iter().any(|t| t == term) {
+                failures.push(format!(
+                    "{}: the residual must follow the generic term {term:?}; kept {:?}",
+                    case.name, o.generic_terms
+                ));
+            }
         }
     }
     let _ = std::fs::remove_dir_all(&root);

@@ -1,4 +1,4 @@
-//! The benchmark cases (20 hexarotor flights over a box, 4 quadrotor fan-wind flights), the
+//! The benchmark cases (21 hexarotor flights over a box, 4 quadrotor fan-wind flights), the
 //! effects each one expects `tiltsim identify` to name, and the flight loop that makes a log.
 
 use nalgebra::{UnitQuaternion, Vector3};
@@ -34,6 +34,17 @@ pub struct Case {
     pub expected: Vec<(String, Option<usize>)>,
     /// Names that are not counted as false labels if they come with the expected ones.
     pub companions: Vec<String>,
+    /// A parameter the named effect must carry, derived by hand from the truth.
+    pub expected_parameter: Option<ExpectedParameter>,
+}
+
+/// `effect.parameter` must lie within `relative_tolerance` of `value`.
+#[derive(Clone, Debug)]
+pub struct ExpectedParameter {
+    pub effect: &'static str,
+    pub parameter: &'static str,
+    pub value: f64,
+    pub relative_tolerance: f64,
 }
 
 /// The files of one case.
@@ -69,10 +80,27 @@ fn hex(name: &str, seed: u64, effects: Effects, expected: &[(&str, Option<usize>
         duration_s: 75.0,
         expected: expected.iter().map(|(n, r)| (n.to_string(), *r)).collect(),
         companions: vec![],
+        expected_parameter: None,
     }
 }
 
-/// The 20 hexarotor cases.
+/// `case` with the hand-derived value one of its named effects must carry (within 5 %).
+fn with_parameter(
+    mut case: Case,
+    effect: &'static str,
+    parameter: &'static str,
+    value: f64,
+) -> Case {
+    case.expected_parameter = Some(ExpectedParameter {
+        effect,
+        parameter,
+        value,
+        relative_tolerance: 0.05,
+    });
+    case
+}
+
+/// The 21 hexarotor cases.
 pub fn hexarotor_cases() -> Vec<Case> {
     let e = Effects::default;
     let drag = ["rotor_drag", "body_drag", "inflow"]
@@ -138,14 +166,19 @@ pub fn hexarotor_cases() -> Vec<Case> {
             },
             &[("rotor_drag", None)],
         ),
-        hex(
-            "body-drag",
-            9,
-            Effects {
-                body_drag: Some(0.05),
-                ..e()
-            },
-            &[("body_drag", None)],
+        with_parameter(
+            hex(
+                "body-drag",
+                9,
+                Effects {
+                    body_drag: Some(0.05),
+                    ..e()
+                },
+                &[("body_drag", None)],
+            ),
+            "body_drag",
+            "coefficient",
+            0.05,
         ),
         wind,
         hex(
@@ -229,11 +262,28 @@ pub fn hexarotor_cases() -> Vec<Case> {
             },
             &[],
         ),
+        // Not outside the library: each hub's -c |v_i| v_i, with v_i = v + w x r_i ~ v at the
+        // angular rates flown, sums to the body drag -n c |v| v of n = 6 hubs. Only the yaw
+        // damping of the hubs' own motion (w x r_i) is outside: the residual must follow omega_z.
+        with_parameter(
+            hex(
+                "hub-quadratic-drag",
+                21,
+                Effects {
+                    hub_quadratic_drag: Some(0.01),
+                    ..e()
+                },
+                &[("body_drag", None)],
+            ),
+            "body_drag",
+            "coefficient",
+            6.0 * 0.01,
+        ),
         hex(
-            "outside-hub-quadratic-drag",
-            21,
+            "outside-blade-flapping",
+            22,
             Effects {
-                hub_quadratic_drag: Some(0.01),
+                blade_flapping: Some(6e-6),
                 ..e()
             },
             &[],
@@ -269,6 +319,7 @@ pub fn quad_cases() -> Vec<Case> {
             companions: ["rotor_drag", "body_drag", "inflow"]
                 .map(String::from)
                 .to_vec(),
+            expected_parameter: None,
         })
         .collect()
 }

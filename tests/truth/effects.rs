@@ -40,6 +40,8 @@ pub struct Effects {
     pub thrust_exponent: Option<f64>,
     /// Quadratic per-rotor drag -c |v_i| v_i at each hub, N s^2/m^2.
     pub hub_quadratic_drag: Option<f64>,
+    /// Blade flapping moment -k w_i (a_i x v_air,i) at each rotor, N m/(rad/s m/s).
+    pub blade_flapping: Option<f64>,
 }
 
 /// Cheeseman and Bennett (1955): T_IGE / T_OGE = 1 / (1 - (r / 4h)^2); h clamped at r / 2
@@ -64,6 +66,17 @@ pub fn rotor_drag_force(
 /// Quadratic drag F = -c |v| v.
 pub fn quadratic_drag(c: f64, v_air: &Vector3<f64>) -> Vector3<f64> {
     -c * v_air.norm() * v_air
+}
+
+/// Blade flapping (Mahony, Kumar and Corke 2012): air moving across a disk tilts it back,
+/// away from the air velocity, so a moment -k w (a x v_air) pitches the vehicle against it.
+pub fn blade_flapping_moment(
+    k: f64,
+    rotor_speed_rad_s: f64,
+    axis: &Vector3<f64>,
+    v_air: &Vector3<f64>,
+) -> Vector3<f64> {
+    -k * rotor_speed_rad_s * axis.cross(v_air)
 }
 
 /// Translational lift ratio 1 + k |v_inplane|^2 (v_inplane: air velocity in the disk plane).

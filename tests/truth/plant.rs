@@ -181,6 +181,9 @@ impl Plant {
                     * w_rad_s[i]
                     * w_rad_s[i]);
             tau += hub_b.cross(&fi) + drag_torque;
+            if let Some(k) = e.blade_flapping {
+                tau += effects::blade_flapping_moment(k, w_rad_s[i], &a, &v_hub_b);
+            }
         }
         if let Some(c) = e.body_drag {
             f += effects::quadratic_drag(c, &v_air_b);

@@ -478,11 +478,12 @@ fn exact_expectation(case: &str) -> Expectation {
             generic_terms: vec!["rotor thrust ~ v_x^2 + v_y^2 (body)"],
             ..named(vec![])
         },
-        // T ~ w^2.3 around hover: the thrust departs from c_f w^2 along w itself
-        "outside-thrust-curve-2.3" => Expectation {
-            generic_terms: vec!["rotor thrust ~ its own speed w_i (not w_i^2)"],
+        // the airframe's rotational damping is in no named effect
+        "outside-rate-damping" => Expectation {
+            generic_terms: vec!["tx ~ omega_x", "ty ~ omega_y", "tz ~ omega_z"],
             ..named(vec![])
         },
+        "quad-calm-lean" => named(vec!["body_drag", "rotor_drag", "thrust_axis_tilt"]),
         // a flapping moment -k w (a x v) pitches against the body velocity
         "outside-blade-flapping" => Expectation {
             generic_terms: vec!["ty ~ v_x (body)", "tx ~ v_y (body)"],

@@ -55,6 +55,11 @@ pub struct AeroTermsConfig {
     pub ceiling: Option<CeilingConfig>,
     /// Mean wind in W, m/s. It acts only through the drag and inflow terms (air-relative speed).
     pub wind_w_m_s: [f64; 3],
+    /// p of the thrust curve T = c_f w_h^2 (w / w_h)^p, w_h the nominal hover speed (2 = the
+    /// thesis' quadratic thrust).
+    pub thrust_curve_exponent: f64,
+    /// Lean of the thrust line against body z, [toward +x, toward +y], rad.
+    pub thrust_axis_lean_rad: [f64; 2],
 }
 
 impl AeroTermsConfig {
@@ -123,6 +128,8 @@ impl EffectsConfig {
                 ground_effect: GroundEffectLaw::None,
                 ceiling: None,
                 wind_w_m_s: [0.0; 3],
+                thrust_curve_exponent: 2.0,
+                thrust_axis_lean_rad: [0.0; 2],
             },
             motor_time_constant_s: 0.0,
             tilt_servo: TiltServoConfig {
@@ -219,6 +226,26 @@ fn read_aero(s: &mut Section, rotor_count: usize) -> AeroTermsConfig {
     let body_drag_coefficient = s.non_negative("body_drag_coefficient");
     let inflow_coefficient = s.non_negative("inflow_coefficient");
     let wind_w_m_s = s.vec3("wind_w_m_s");
+    let thrust_curve_exponent = s.f64("thrust_curve_exponent");
+    if thrust_curve_exponent.is_finite() && !(1.0..=3.0).contains(&thrust_curve_exponent) {
+        s.problem(
+            "thrust_curve_exponent",
+            format!("must lie in [1, 3] (2 = quadratic), got {thrust_curve_exponent}"),
+        );
+    }
+    let lean = s.f64_array("thrust_axis_lean_rad");
+    let thrust_axis_lean_rad = match lean[..] {
+        [x, y] if x.abs() < 0.5 && y.abs() < 0.5 => [x, y],
+        _ => {
+            if s.has("thrust_axis_lean_rad") {
+                s.problem(
+                    "thrust_axis_lean_rad",
+                    format!("expected 2 angles in rad, each below 0.5, found {lean:?}"),
+                );
+            }
+            [f64::NAN; 2]
+        }
+    };
     let ground_effect = {
         let mut g = s.section("ground_effect");
         let law = g.string("law");
@@ -258,6 +285,8 @@ fn read_aero(s: &mut Section, rotor_count: usize) -> AeroTermsConfig {
         ground_effect,
         ceiling,
         wind_w_m_s,
+        thrust_curve_exponent,
+        thrust_axis_lean_rad,
     }
 }
 
@@ -284,6 +313,8 @@ pub fn effects_to_toml(e: &EffectsConfig) -> toml::Table {
         ("body_drag_coefficient", num(a.body_drag_coefficient)),
         ("inflow_coefficient", num(a.inflow_coefficient)),
         ("wind_w_m_s", arr(&a.wind_w_m_s)),
+        ("thrust_curve_exponent", num(a.thrust_curve_exponent)),
+        ("thrust_axis_lean_rad", arr(&a.thrust_axis_lean_rad)),
         (
             "ground_effect",
             table(vec![

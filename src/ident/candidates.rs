@@ -16,6 +16,7 @@ use super::smoother::segments;
 use crate::config::{AeroTermsConfig, CeilingConfig, EffectsConfig, GroundEffectLaw};
 use crate::model::Vec3;
 use crate::model::terms::actuator::{backlash, first_order_lag_linear, rate_limited};
+use crate::model::terms::thrust::{thrust_axis_lean_force, thrust_curve_log_ratio};
 use crate::model::terms::{AeroTerms, TermContext, Wrench};
 
 /// Signals that generic terms and the "unexplained" report use.
@@ -191,6 +192,13 @@ pub enum Term {
     TiltBias(usize),
     /// Thrust falling with the energy drawn (battery sag under command-driven thrust).
     VoltageSag,
+    /// The thrust line leaning against the body z axis (a bent motor mount or frame, or the
+    /// pose's body frame set off the thrust axis): a body force along x and y proportional to
+    /// the total thrust, two coefficients (the lean toward +x and +y, rad).
+    ThrustAxisTilt,
+    /// A thrust curve T = c_f w_h^2 (w / w_h)^p that is not quadratic (p != 2), anchored at the
+    /// nominal hover speed w_h; linear in p - 2: T ~ c_f w^2 (1 + (p - 2) ln(w / w_h)).
+    ThrustCurve,
     /// Generic: constant torque on one body axis.
     TorqueBias(usize),
     /// Generic: constant force on one body axis (what a velocity-only log shows of a constant
@@ -264,6 +272,8 @@ impl Term {
             Term::TiltBacklash(_) => "tilt_backlash",
             Term::TiltBias(_) => "tilt_bias",
             Term::VoltageSag => "voltage_sag",
+            Term::ThrustAxisTilt => "thrust_axis_tilt",
+            Term::ThrustCurve => "thrust_curve",
             Term::TorqueBias(_)
             | Term::ForceBias(_)
             | Term::Generic(..)
@@ -557,9 +567,12 @@ impl<'a> Library<'a> {
     pub fn terms(&self) -> Vec<Term> {
         let mut t = Vec::new();
         let horizontal = self.horizontal_motion_known;
-        // without an accelerometer there is no accelerometer bias: a constant force is generic
+        // a constant body-frame force is an accelerometer bias when there is an accelerometer;
+        // without one, what it can be is a thrust line leaning against the body axes
         if self.all_accelerometer {
             t.push(Term::AccelBias);
+        } else {
+            t.push(Term::ThrustAxisTilt);
         }
         t.extend([
             Term::ThrustCoefficient,
@@ -570,6 +583,7 @@ impl<'a> Library<'a> {
             Term::Ceiling,
             Term::MotorLag,
             Term::VoltageSag,
+            Term::ThrustCurve,
         ]);
         // drag and inflow need the air velocity: all three components
         if horizontal {
@@ -839,6 +853,21 @@ impl<'a> Library<'a> {
             },
             Term::TorqueBias(a) => free(Col::Axis(3 + a, vec![1.0; len])),
             Term::ForceBias(a) => free(Col::Axis(a, vec![1.0; len])),
+            // force = T sin(lean) per axis: the column is T along the axis
+            Term::ThrustAxisTilt => TermColumns {
+                free: (0..2)
+                    .map(|a| {
+                        let mut unit = [0.0; 2];
+                        unit[a] = std::f64::consts::FRAC_PI_2;
+                        self.per_point(wind_w, |_, _, ctx| Wrench {
+                            force_b: thrust_axis_lean_force(Self::thrust_force(ctx).norm(), &unit),
+                            torque_b: Vec3::zeros(),
+                        })
+                        .weighted(w)
+                    })
+                    .collect(),
+                fixed: None,
+            },
             Term::ThrustTilt(a) => free(self.per_point(wind_w, |_, _, ctx| {
                 let mut e = Vec3::zeros();
                 e[a] = Self::thrust_force(ctx).norm();
@@ -857,6 +886,18 @@ impl<'a> Library<'a> {
                     let x = sig.value(s, k) - mean;
                     let mut w = Wrench::default();
                     for i in 0..ctx.omega_sq.len() {
+                        w += ctx.unit_thrust_wrench(i) * x;
+                    }
+                    w
+                }))
+            }
+            Term::ThrustCurve => {
+                // anchored at the nominal hover speed, where c_f was meant to hold
+                let w_hover = self.data.geom.omega_rest().sqrt();
+                free(self.per_point(wind_w, |_, _, ctx| {
+                    let mut w = Wrench::default();
+                    for i in 0..ctx.omega_sq.len() {
+                        let x = thrust_curve_log_ratio(ctx.omega_sq[i].max(0.0).sqrt(), w_hover);
                         w += ctx.unit_thrust_wrench(i) * x;
                     }
                     w
@@ -1000,6 +1041,13 @@ impl<'a> Library<'a> {
             Term::AccelBias => (0..3)
                 .map(|a| param(&format!("bias_{}_m_s2", AXIS_LETTER[a]), c(a), "m/s^2"))
                 .collect(),
+            Term::ThrustAxisTilt => (0..2)
+                .map(|a| {
+                    let lean = c(a).clamp(-1.0, 1.0).asin();
+                    param(&format!("lean_toward_{}_rad", AXIS_LETTER[a]), lean, "rad")
+                })
+                .collect(),
+            Term::ThrustCurve => vec![param("rotor_speed_exponent", 2.0 + c(0), "1")],
             Term::TorqueBias(a) => vec![param(
                 &format!("torque_{}_n_m", AXIS_LETTER[a]),
                 c(0),
@@ -1061,6 +1109,7 @@ impl<'a> Library<'a> {
         // every term); here only what the physics of each law demands
         match term {
             Term::AccelBias
+            | Term::ThrustAxisTilt
             | Term::TorqueBias(_)
             | Term::ForceBias(_)
             | Term::Generic(..)
@@ -1069,6 +1118,8 @@ impl<'a> Library<'a> {
             | Term::ThrustTilt(_)
             | Term::ThrustWithRotorSpeed(_) => Ok(()),
             Term::ThrustCoefficient => within(v(1), 0.5, 1.5, "thrust factor"),
+            // momentum theory gives 2; measured propellers lie within a few tenths of it
+            Term::ThrustCurve => within(v(0), 1.0, 3.0, "rotor-speed exponent"),
             Term::Mass => within(v(0) / g.mass_kg, 0.5, 2.0, "mass / nominal"),
             // a damaged rotor loses thrust: a factor above 1 is not this effect
             Term::RotorThrustLoss(_) => within(v(0), 0.2, 1.005, "rotor thrust factor"),

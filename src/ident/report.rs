@@ -454,6 +454,10 @@ pub fn identified_model(id: &Identification) -> (VehicleConfig, EffectsConfig) {
                 e.battery.sag_v_per_j = param(f, 0) * ASSUMED_NOMINAL_VOLTAGE_V;
                 e.battery.nominal_voltage_v = ASSUMED_NOMINAL_VOLTAGE_V;
             }
+            Term::ThrustCurve => e.aero.thrust_curve_exponent = param(f, 0),
+            Term::ThrustAxisTilt => {
+                e.aero.thrust_axis_lean_rad = [param(f, 0), param(f, 1)];
+            }
             Term::TorqueBias(_)
             | Term::ForceBias(_)
             | Term::Generic(..)

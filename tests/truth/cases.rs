@@ -1,4 +1,4 @@
-//! The benchmark cases (21 hexarotor flights over a box, 4 quadrotor fan-wind flights), the
+//! The benchmark cases (22 hexarotor flights over a box, 5 quadrotor fan-wind flights), the
 //! effects each one expects `tiltsim identify` to name, and the flight loop that makes a log.
 
 use nalgebra::{UnitQuaternion, Vector3};
@@ -100,7 +100,7 @@ fn with_parameter(
     case
 }
 
-/// The 21 hexarotor cases.
+/// The 22 hexarotor cases.
 pub fn hexarotor_cases() -> Vec<Case> {
     let e = Effects::default;
     let drag = ["rotor_drag", "body_drag", "inflow"]
@@ -253,14 +253,19 @@ pub fn hexarotor_cases() -> Vec<Case> {
             },
             &[],
         ),
-        hex(
-            "outside-thrust-curve-2.3",
-            20,
-            Effects {
-                thrust_exponent: Some(2.3),
-                ..e()
-            },
-            &[],
+        with_parameter(
+            hex(
+                "thrust-curve-2.3",
+                20,
+                Effects {
+                    thrust_exponent: Some(2.3),
+                    ..e()
+                },
+                &[("thrust_curve", None)],
+            ),
+            "thrust_curve",
+            "rotor_speed_exponent",
+            2.3,
         ),
         // Not outside the library: each hub's -c |v_i| v_i, with v_i = v + w x r_i ~ v at the
         // angular rates flown, sums to the body drag -n c |v| v of n = 6 hubs. Only the yaw
@@ -284,6 +289,15 @@ pub fn hexarotor_cases() -> Vec<Case> {
             22,
             Effects {
                 blade_flapping: Some(6e-6),
+                ..e()
+            },
+            &[],
+        ),
+        hex(
+            "outside-rate-damping",
+            23,
+            Effects {
+                rate_damping: Some(0.02),
                 ..e()
             },
             &[],
@@ -324,9 +338,21 @@ pub fn quad_cases() -> Vec<Case> {
         .collect()
 }
 
+/// The calm fan flight of a quadrotor whose thrust line leans 0.03 rad toward +x and 0.02 rad
+/// toward -y: what a velocity-only log shows as a constant body-frame force.
+pub fn leaning_quad_case() -> Case {
+    let mut case = quad_cases().remove(0);
+    case.name = "quad-calm-lean".into();
+    case.noise_seed = 2100;
+    case.effects.thrust_line_lean_rad = Some((0.03, -0.02));
+    case.expected = vec![("thrust_axis_tilt".into(), None)];
+    with_parameter(case, "thrust_axis_tilt", "lean_toward_x_rad", 0.03)
+}
+
 pub fn all_cases() -> Vec<Case> {
     let mut c = hexarotor_cases();
     c.extend(quad_cases());
+    c.push(leaning_quad_case());
     c
 }
 

@@ -42,6 +42,11 @@ pub struct Effects {
     pub hub_quadratic_drag: Option<f64>,
     /// Blade flapping moment -k w_i (a_i x v_air,i) at each rotor, N m/(rad/s m/s).
     pub blade_flapping: Option<f64>,
+    /// Rotational air damping -K w_B of the whole airframe, N m s/rad.
+    pub rate_damping: Option<f64>,
+    /// Every thrust line turned by (toward +x, toward +y) rad against the body axes (a frame
+    /// bent, or the pose's body frame set off the thrust axis).
+    pub thrust_line_lean_rad: Option<(f64, f64)>,
 }
 
 /// Cheeseman and Bennett (1955): T_IGE / T_OGE = 1 / (1 - (r / 4h)^2); h clamped at r / 2
@@ -77,6 +82,13 @@ pub fn blade_flapping_moment(
     v_air: &Vector3<f64>,
 ) -> Vector3<f64> {
     -k * rotor_speed_rad_s * axis.cross(v_air)
+}
+
+/// The rotation that leans body z by `toward_x` toward +x, then by `toward_y` toward +y.
+pub fn lean_rotation(toward_x_rad: f64, toward_y_rad: f64) -> nalgebra::Rotation3<f64> {
+    // about +y, z turns toward +x; about -x, z turns toward +y
+    nalgebra::Rotation3::from_axis_angle(&Vector3::x_axis(), -toward_y_rad)
+        * nalgebra::Rotation3::from_axis_angle(&Vector3::y_axis(), toward_x_rad)
 }
 
 /// Translational lift ratio 1 + k |v_inplane|^2 (v_inplane: air velocity in the disk plane).

@@ -145,7 +145,10 @@ impl Plant {
         let (mut f, mut tau) = (Vector3::zeros(), Vector3::zeros());
         let radius = self.vehicle.rotor_radius_m;
         for i in 0..self.vehicle.rotor_count() {
-            let a = self.vehicle.rotor_axis_b(i, alpha_rad[i]);
+            let mut a = self.vehicle.rotor_axis_b(i, alpha_rad[i]);
+            if let Some((x, y)) = e.thrust_line_lean_rad {
+                a = effects::lean_rotation(x, y) * a;
+            }
             let hub_b = self.hub_b(i);
             let hub_w = position(s) + r * hub_b;
             let v_hub_b = v_air_b + omega.cross(&hub_b);
@@ -187,6 +190,9 @@ impl Plant {
         }
         if let Some(c) = e.body_drag {
             f += effects::quadratic_drag(c, &v_air_b);
+        }
+        if let Some(k) = e.rate_damping {
+            tau -= omega * k;
         }
         (f, tau)
     }

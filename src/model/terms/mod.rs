@@ -1,6 +1,7 @@
 //! Terms beyond the thesis model of eq. 2.4-2.7 (with lambda of eq. 5.1): extra thrust ratios
 //! per rotor (other ground-effect laws, a ceiling, a damaged rotor, battery sag), additive body
-//! wrenches (rotor drag, body drag, axial inflow) and actuator dynamics. Each is a small pure
+//! wrenches (rotor drag, body drag, axial inflow), a thrust curve that is not quadratic, a thrust
+//! line leaning against body z, and actuator dynamics. Each is a small pure
 //! function with a hand-checked unit test.
 //!
 //! The same functions serve three users: the plant (truth, `physics`) with the parameters of
@@ -11,6 +12,7 @@ pub mod actuator;
 pub mod aero;
 pub mod drag;
 pub mod ground;
+pub mod thrust;
 
 pub use aero::AeroTerms;
 

@@ -19,413 +19,6 @@ use crate::model::terms::actuator::{backlash, first_order_lag_linear, rate_limit
 use crate::model::terms::thrust::{thrust_axis_lean_force, thrust_curve_log_ratio};
 use crate::model::terms::{AeroTerms, TermContext, Wrench};
 
-/// Signals that generic terms and the "unexplained" report use.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Signal {
-    VelocityBodyX,
-    VelocityBodyY,
-    VelocityBodyZ,
-    Speed,
-    VelocityBodyXSquared,
-    VelocityBodyYSquared,
-    VelocityBodyZSquared,
-    HorizontalSpeedSquared,
-    RateX,
-    RateY,
-    RateZ,
-    MeanSquaredRotorSpeed,
-    MeanTilt,
-    MeanTiltRate,
-    HeightAboveSurface,
-    Altitude,
-    Time,
-    Roll,
-    Pitch,
-    SinYaw,
-    CosYaw,
-    Energy,
-}
-
-impl Signal {
-    pub const ALL: [Signal; 22] = [
-        Signal::VelocityBodyX,
-        Signal::VelocityBodyY,
-        Signal::VelocityBodyZ,
-        Signal::Speed,
-        Signal::VelocityBodyXSquared,
-        Signal::VelocityBodyYSquared,
-        Signal::VelocityBodyZSquared,
-        Signal::HorizontalSpeedSquared,
-        Signal::RateX,
-        Signal::RateY,
-        Signal::RateZ,
-        Signal::MeanSquaredRotorSpeed,
-        Signal::MeanTilt,
-        Signal::MeanTiltRate,
-        Signal::HeightAboveSurface,
-        Signal::Altitude,
-        Signal::Time,
-        Signal::Roll,
-        Signal::Pitch,
-        Signal::SinYaw,
-        Signal::CosYaw,
-        Signal::Energy,
-    ];
-
-    /// Whether the signal needs the velocity (all of it: a body component mixes the horizontal
-    /// ones in).
-    pub fn uses_velocity(self) -> bool {
-        matches!(
-            self,
-            Signal::VelocityBodyX
-                | Signal::VelocityBodyY
-                | Signal::VelocityBodyZ
-                | Signal::Speed
-                | Signal::VelocityBodyXSquared
-                | Signal::VelocityBodyYSquared
-                | Signal::VelocityBodyZSquared
-                | Signal::HorizontalSpeedSquared
-        )
-    }
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Signal::VelocityBodyX => "v_x (body)",
-            Signal::VelocityBodyY => "v_y (body)",
-            Signal::VelocityBodyZ => "v_z (body)",
-            Signal::Speed => "speed |v|",
-            Signal::VelocityBodyXSquared => "v_x^2 (body)",
-            Signal::VelocityBodyYSquared => "v_y^2 (body)",
-            Signal::VelocityBodyZSquared => "v_z^2 (body)",
-            Signal::HorizontalSpeedSquared => "v_x^2 + v_y^2 (body)",
-            Signal::RateX => "omega_x",
-            Signal::RateY => "omega_y",
-            Signal::RateZ => "omega_z",
-            Signal::MeanSquaredRotorSpeed => "mean rotor Omega",
-            Signal::MeanTilt => "mean tilt alpha",
-            Signal::MeanTiltRate => "mean |d alpha / dt|",
-            Signal::HeightAboveSurface => "mean rotor height above surface",
-            Signal::Altitude => "z",
-            Signal::Time => "time",
-            Signal::Roll => "roll",
-            Signal::Pitch => "pitch",
-            Signal::SinYaw => "sin(yaw)",
-            Signal::CosYaw => "cos(yaw)",
-            Signal::Energy => "energy used",
-        }
-    }
-
-    /// Value at sample k of `s`.
-    fn value(self, s: &Signals, k: usize) -> f64 {
-        let r = &s.r_wb[k];
-        let v_b = r.transpose() * s.v_w[k];
-        let rot = nalgebra::Rotation3::from_matrix_unchecked(*r);
-        let (roll, pitch, yaw) = rot.euler_angles();
-        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
-        match self {
-            Signal::VelocityBodyX => v_b.x,
-            Signal::VelocityBodyY => v_b.y,
-            Signal::VelocityBodyZ => v_b.z,
-            Signal::Speed => v_b.norm(),
-            Signal::VelocityBodyXSquared => v_b.x * v_b.x,
-            Signal::VelocityBodyYSquared => v_b.y * v_b.y,
-            Signal::VelocityBodyZSquared => v_b.z * v_b.z,
-            Signal::HorizontalSpeedSquared => v_b.x * v_b.x + v_b.y * v_b.y,
-            Signal::RateX => s.omega_b[k].x,
-            Signal::RateY => s.omega_b[k].y,
-            Signal::RateZ => s.omega_b[k].z,
-            Signal::MeanSquaredRotorSpeed => mean(s.rotors(&s.omega_sq, k)),
-            Signal::MeanTilt => mean(s.rotors(&s.alpha, k)),
-            Signal::MeanTiltRate => {
-                let (a, b) = (k.saturating_sub(1), (k + 1).min(s.len() - 1));
-                let dt = (s.t[b] - s.t[a]).max(1e-9);
-                let (ra, rb) = (s.rotors(&s.alpha, a), s.rotors(&s.alpha, b));
-                ra.iter()
-                    .zip(rb)
-                    .map(|(x, y)| (y - x).abs() / dt)
-                    .sum::<f64>()
-                    / s.n as f64
-            }
-            Signal::HeightAboveSurface => mean(s.rotors(&s.height, k)).min(10.0),
-            Signal::Altitude => s.p_w[k].z,
-            Signal::Time => s.t[k],
-            Signal::Roll => roll,
-            Signal::Pitch => pitch,
-            Signal::SinYaw => yaw.sin(),
-            Signal::CosYaw => yaw.cos(),
-            Signal::Energy => s.energy_j[k],
-        }
-    }
-}
-
-/// A candidate term.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Term {
-    /// Constant specific-force error in B (accelerometer bias), three coefficients.
-    AccelBias,
-    /// All rotors' c_f off by a factor.
-    ThrustCoefficient,
-    /// Mass off by a factor.
-    Mass,
-    /// One rotor's c_f off by a factor (damaged propeller).
-    RotorThrustLoss(usize),
-    /// CoM offset in B, three coefficients.
-    ComOffset,
-    RotorDrag,
-    BodyDrag,
-    Inflow,
-    /// Cheeseman-Bennett ground law with strength k (nonlinear).
-    GroundCheesemanBennett,
-    /// Sanchez-Cuevas multirotor ground law with body lift K_b (nonlinear).
-    GroundSanchezCuevas,
-    /// Ceiling at an unknown height (nonlinear) with a fitted strength.
-    Ceiling,
-    /// First-order lag of all rotor speeds (nonlinear time constant).
-    MotorLag,
-    /// First-order lag of one tilt servo.
-    TiltLag(usize),
-    /// Rate limit of one tilt servo.
-    TiltRateLimit(usize),
-    /// Backlash of one tilt servo.
-    TiltBacklash(usize),
-    /// Constant tilt error of one arm.
-    TiltBias(usize),
-    /// Thrust falling with the energy drawn (battery sag under command-driven thrust).
-    VoltageSag,
-    /// The thrust line leaning against the body z axis (a bent motor mount or frame, or the
-    /// pose's body frame set off the thrust axis): a body force along x and y proportional to
-    /// the total thrust, two coefficients (the lean toward +x and +y, rad).
-    ThrustAxisTilt,
-    /// A thrust curve T = c_f w_h^2 (w / w_h)^p that is not quadratic (p != 2), anchored at the
-    /// nominal hover speed w_h; linear in p - 2: T ~ c_f w^2 (1 + (p - 2) ln(w / w_h)).
-    ThrustCurve,
-    /// Generic: constant torque on one body axis.
-    TorqueBias(usize),
-    /// Generic: constant force on one body axis (what a velocity-only log shows of a constant
-    /// external force; with an accelerometer, `AccelBias` is the named alternative).
-    ForceBias(usize),
-    /// Generic: a signal (centred) on one residual axis.
-    Generic(Signal, usize),
-    /// The same signal with its mean kept (used to test whether a named offset-like effect is
-    /// only the mean of a generic one).
-    GenericWithMean(Signal, usize),
-    /// Generic: every rotor's thrust wrench times a signal (centred; with its mean kept when the
-    /// flag is set): a thrust ratio that varies with the signal (e.g. with airspeed), which no
-    /// constant thrust-scale error explains.
-    ThrustWith(Signal, bool),
-    /// Generic: a force along body axis x or y proportional to the total thrust (a thrust line
-    /// tilted against the body axes); the alternative a wind must beat.
-    ThrustTilt(usize),
-    /// Generic: every rotor's thrust wrench times its own relative speed deviation
-    /// (w_i - w_mean) / w_mean (with the flag, from the nominal hover speed instead of the
-    /// mean): a thrust that does not grow as w_i^2.
-    ThrustWithRotorSpeed(bool),
-}
-
-/// A nonlinear parameter: name, unit and search range.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Hyper {
-    pub name: &'static str,
-    pub unit: &'static str,
-    pub lo: f64,
-    pub hi: f64,
-    /// Search in log space (positive parameters spanning decades).
-    pub log: bool,
-    /// Grid points before the golden-section refinement (more for sharply peaked laws).
-    pub grid: usize,
-}
-
-/// A physical parameter of a fitted term.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Param {
-    pub name: String,
-    pub value: f64,
-    pub unit: &'static str,
-}
-
-fn param(name: &str, value: f64, unit: &'static str) -> Param {
-    Param {
-        name: name.to_string(),
-        value,
-        unit,
-    }
-}
-
-const AXIS_LETTER: [&str; 3] = ["x", "y", "z"];
-
-impl Term {
-    /// The effect name reported (from the set), or "generic".
-    pub fn effect(&self) -> &'static str {
-        match self {
-            Term::AccelBias => "accel_bias",
-            Term::ThrustCoefficient => "thrust_coefficient",
-            Term::Mass => "mass",
-            Term::RotorThrustLoss(_) => "rotor_thrust_loss",
-            Term::ComOffset => "com_offset",
-            Term::RotorDrag => "rotor_drag",
-            Term::BodyDrag => "body_drag",
-            Term::Inflow => "inflow",
-            Term::GroundCheesemanBennett | Term::GroundSanchezCuevas => "ground_effect_law",
-            Term::Ceiling => "ceiling_effect",
-            Term::MotorLag => "motor_lag",
-            Term::TiltLag(_) | Term::TiltRateLimit(_) => "tilt_lag",
-            Term::TiltBacklash(_) => "tilt_backlash",
-            Term::TiltBias(_) => "tilt_bias",
-            Term::VoltageSag => "voltage_sag",
-            Term::ThrustAxisTilt => "thrust_axis_tilt",
-            Term::ThrustCurve => "thrust_curve",
-            Term::TorqueBias(_)
-            | Term::ForceBias(_)
-            | Term::Generic(..)
-            | Term::GenericWithMean(..)
-            | Term::ThrustWith(..)
-            | Term::ThrustTilt(_)
-            | Term::ThrustWithRotorSpeed(_) => "generic",
-        }
-    }
-
-    pub fn is_generic(&self) -> bool {
-        matches!(
-            self,
-            Term::TorqueBias(_)
-                | Term::ForceBias(_)
-                | Term::Generic(..)
-                | Term::GenericWithMean(..)
-                | Term::ThrustWith(..)
-                | Term::ThrustTilt(_)
-                | Term::ThrustWithRotorSpeed(_)
-        )
-    }
-
-    /// The rotor (0-based) the term is about, if any.
-    pub fn rotor(&self) -> Option<usize> {
-        match self {
-            Term::RotorThrustLoss(i)
-            | Term::TiltLag(i)
-            | Term::TiltRateLimit(i)
-            | Term::TiltBacklash(i)
-            | Term::TiltBias(i) => Some(*i),
-            _ => None,
-        }
-    }
-
-    /// Which form of the effect (for effects with several).
-    pub fn form(&self) -> Option<&'static str> {
-        match self {
-            Term::GroundCheesemanBennett => Some("cheeseman-bennett"),
-            Term::GroundSanchezCuevas => Some("sanchez-cuevas"),
-            Term::TiltLag(_) => Some("first-order"),
-            Term::TiltRateLimit(_) => Some("rate-limit"),
-            _ => None,
-        }
-    }
-
-    /// A unique label.
-    pub fn label(&self) -> String {
-        match self {
-            Term::TorqueBias(a) => format!("constant torque t{}", AXIS_LETTER[*a]),
-            Term::ForceBias(a) => format!("constant force f{}", AXIS_LETTER[*a]),
-            Term::ThrustWith(sig, _) => format!("rotor thrust ~ {}", sig.name()),
-            Term::ThrustTilt(a) => {
-                format!("f{} ~ total thrust (thrust line tilted)", AXIS_LETTER[*a])
-            }
-            Term::ThrustWithRotorSpeed(_) => "rotor thrust ~ its own speed w_i (not w_i^2)".into(),
-            Term::Generic(s, a) | Term::GenericWithMean(s, a) => {
-                format!("{} ~ {}", super::residual::AXES[*a], s.name())
-            }
-            t => match (t.rotor(), t.form()) {
-                (Some(i), Some(f)) => format!("{}[rotor {}] ({f})", t.effect(), i + 1),
-                (Some(i), None) => format!("{}[rotor {}]", t.effect(), i + 1),
-                (None, Some(f)) => format!("{} ({f})", t.effect()),
-                (None, None) => t.effect().to_string(),
-            },
-        }
-    }
-
-    /// Terms that cannot be in a model together with this one: alternative forms of one effect,
-    /// and the two readings of one thrust-scale error (the force the rotors give per unit of
-    /// weight), which only the thrust moments can tell apart: one name, the other ambiguous.
-    pub fn excludes(&self, other: &Term) -> bool {
-        use Term::*;
-        matches!(
-            (self, other),
-            (GroundCheesemanBennett, GroundSanchezCuevas)
-                | (GroundSanchezCuevas, GroundCheesemanBennett)
-                | (Mass, ThrustCoefficient)
-                | (ThrustCoefficient, Mass)
-        ) || matches!((self, other), (TiltLag(a), TiltRateLimit(b)) | (TiltRateLimit(a), TiltLag(b)) if a == b)
-    }
-
-    /// The same generic term with its signal's mean kept (itself for every other term).
-    pub fn with_mean(&self) -> Term {
-        match *self {
-            Term::Generic(sig, a) => Term::GenericWithMean(sig, a),
-            Term::ThrustWith(sig, _) => Term::ThrustWith(sig, true),
-            Term::ThrustWithRotorSpeed(_) => Term::ThrustWithRotorSpeed(true),
-            t => t,
-        }
-    }
-
-    /// Whether the term's columns depend on the wind estimate (air-relative velocity).
-    pub fn uses_wind(&self) -> bool {
-        matches!(self, Term::RotorDrag | Term::BodyDrag | Term::Inflow)
-    }
-
-    /// Nonlinear parameters searched for this term.
-    pub fn hyper(&self, data: &FitData) -> Vec<Hyper> {
-        let h = |name, unit, lo, hi, log| Hyper {
-            name,
-            unit,
-            lo,
-            hi,
-            log,
-            grid: 9,
-        };
-        match self {
-            Term::GroundCheesemanBennett => vec![h("strength", "1", 0.1, 4.0, true)],
-            Term::GroundSanchezCuevas => vec![h("body_lift", "1", 0.0, 8.0, false)],
-            Term::Ceiling => {
-                let top = data
-                    .signals
-                    .iter()
-                    .flat_map(|s| s.hub_z.iter().copied())
-                    .fold(f64::NEG_INFINITY, f64::max);
-                let r = data.geom.radius_m;
-                vec![h("height_m", "m", top + 0.5 * r, top + 20.0 * r, true)]
-            }
-            Term::MotorLag | Term::TiltLag(_) => {
-                vec![h("time_constant_s", "s", 0.003, 0.5, true)]
-            }
-            // the fit is sharply peaked at the true limit (a lower limit accumulates deficits)
-            Term::TiltRateLimit(_) => vec![Hyper {
-                grid: 21,
-                ..h("rate_limit_rad_s", "rad/s", 0.2, 10.0, true)
-            }],
-            Term::TiltBacklash(_) => vec![h("width_rad", "rad", 0.002, 0.25, true)],
-            Term::TiltBias(_) => vec![Hyper {
-                grid: 15,
-                ..h("bias_rad", "rad", -0.35, 0.35, false)
-            }],
-            Term::VoltageSag => {
-                let e_max = data
-                    .signals
-                    .iter()
-                    .flat_map(|s| s.energy_j.iter().copied())
-                    .fold(1e-9, f64::max);
-                // relative voltage drop per joule, up to 60 % at the end of the log
-                vec![h(
-                    "relative_sag_per_j",
-                    "1/J",
-                    1e-4 / e_max,
-                    0.6 / e_max,
-                    true,
-                )]
-            }
-            _ => Vec::new(),
-        }
-    }
-}
-
 /// Columns of a term at the fit points (weighted, like the residual).
 #[derive(Clone, Debug, PartialEq)]
 pub struct TermColumns {
@@ -434,6 +27,9 @@ pub struct TermColumns {
     /// The contribution with unit gain, if the term's size is set by its nonlinear parameters.
     pub fixed: Option<Col>,
 }
+
+use super::term::{AXIS_LETTER, param};
+pub use super::term::{Generic, Hyper, Param, Signal, Term};
 
 /// The library over one data set, with per-point quantities computed once.
 pub struct Library<'a> {
@@ -601,19 +197,19 @@ impl<'a> Library<'a> {
             }
         }
         for a in 0..3 {
-            t.push(Term::ForceBias(a));
-            t.push(Term::TorqueBias(a));
+            t.push(Term::Generic(Generic::ForceBias(a)));
+            t.push(Term::Generic(Generic::TorqueBias(a)));
         }
         // thrust ratios that vary with a signal (energy and time are the named voltage sag's,
         // heights the named ground laws')
-        t.push(Term::ThrustWithRotorSpeed(false));
+        t.push(Term::Generic(Generic::ThrustWithRotorSpeed(false)));
         for sig in [
             Signal::HorizontalSpeedSquared,
             Signal::Speed,
             Signal::VelocityBodyZ,
         ] {
             if horizontal {
-                t.push(Term::ThrustWith(sig, false));
+                t.push(Term::Generic(Generic::ThrustWith(sig, false)));
             }
         }
         for (sig, _) in &self.generic {
@@ -624,7 +220,7 @@ impl<'a> Library<'a> {
                 continue;
             }
             for a in 0..6 {
-                t.push(Term::Generic(*sig, a));
+                t.push(Term::Generic(Generic::Signal(*sig, a)));
             }
         }
         t
@@ -851,8 +447,8 @@ impl<'a> Library<'a> {
                     .collect(),
                 fixed: None,
             },
-            Term::TorqueBias(a) => free(Col::Axis(3 + a, vec![1.0; len])),
-            Term::ForceBias(a) => free(Col::Axis(a, vec![1.0; len])),
+            Term::Generic(Generic::TorqueBias(a)) => free(Col::Axis(3 + a, vec![1.0; len])),
+            Term::Generic(Generic::ForceBias(a)) => free(Col::Axis(a, vec![1.0; len])),
             // force = T sin(lean) per axis: the column is T along the axis
             Term::ThrustAxisTilt => TermColumns {
                 free: (0..2)
@@ -868,7 +464,7 @@ impl<'a> Library<'a> {
                     .collect(),
                 fixed: None,
             },
-            Term::ThrustTilt(a) => free(self.per_point(wind_w, |_, _, ctx| {
+            Term::Generic(Generic::ThrustTilt(a)) => free(self.per_point(wind_w, |_, _, ctx| {
                 let mut e = Vec3::zeros();
                 e[a] = Self::thrust_force(ctx).norm();
                 Wrench {
@@ -876,7 +472,7 @@ impl<'a> Library<'a> {
                     torque_b: Vec3::zeros(),
                 }
             })),
-            Term::ThrustWith(sig, mean_kept) => {
+            Term::Generic(Generic::ThrustWith(sig, mean_kept)) => {
                 let mean = if mean_kept {
                     0.0
                 } else {
@@ -903,7 +499,7 @@ impl<'a> Library<'a> {
                     w
                 }))
             }
-            Term::ThrustWithRotorSpeed(anchored) => {
+            Term::Generic(Generic::ThrustWithRotorSpeed(anchored)) => {
                 // centred on the mean speed, or anchored at the nominal level-hover speed (where
                 // the nominal thrust map was fitted): a thrust curve, not a scale error, is zero
                 // there
@@ -922,8 +518,8 @@ impl<'a> Library<'a> {
                     w
                 }))
             }
-            Term::Generic(sig, a) => free(Col::Axis(a, self.signal(sig).to_vec())),
-            Term::GenericWithMean(sig, a) => {
+            Term::Generic(Generic::Signal(sig, a)) => free(Col::Axis(a, self.signal(sig).to_vec())),
+            Term::Generic(Generic::SignalWithMean(sig, a)) => {
                 let (mean, v) = (self.signal_mean(sig), self.signal(sig));
                 free(Col::Axis(a, v.iter().map(|x| x + mean).collect()))
             }
@@ -1048,19 +644,21 @@ impl<'a> Library<'a> {
                 })
                 .collect(),
             Term::ThrustCurve => vec![param("rotor_speed_exponent", 2.0 + c(0), "1")],
-            Term::TorqueBias(a) => vec![param(
+            Term::Generic(Generic::TorqueBias(a)) => vec![param(
                 &format!("torque_{}_n_m", AXIS_LETTER[a]),
                 c(0),
                 "N m",
             )],
-            Term::ForceBias(a) => vec![param(&format!("force_{}_n", AXIS_LETTER[a]), c(0), "N")],
-            Term::Generic(..)
-            | Term::GenericWithMean(..)
-            | Term::ThrustWith(..)
-            | Term::ThrustTilt(_)
-            | Term::ThrustWithRotorSpeed(_) => {
-                vec![param("coefficient", c(0), "N or N m per signal unit")]
+            Term::Generic(Generic::ForceBias(a)) => {
+                vec![param(&format!("force_{}_n", AXIS_LETTER[a]), c(0), "N")]
             }
+            Term::Generic(
+                Generic::Signal(..)
+                | Generic::SignalWithMean(..)
+                | Generic::ThrustWith(..)
+                | Generic::ThrustTilt(_)
+                | Generic::ThrustWithRotorSpeed(_),
+            ) => vec![param("coefficient", c(0), "N or N m per signal unit")],
             Term::ThrustCoefficient => vec![
                 param("thrust_coefficient", g.c_f * (1.0 + c(0)), "N/(rad/s)^2"),
                 param("factor", 1.0 + c(0), "1"),
@@ -1108,15 +706,17 @@ impl<'a> Library<'a> {
         // magnitudes are bounded by the thrust the rotors gave (checked by the selection for
         // every term); here only what the physics of each law demands
         match term {
-            Term::AccelBias
-            | Term::ThrustAxisTilt
-            | Term::TorqueBias(_)
-            | Term::ForceBias(_)
-            | Term::Generic(..)
-            | Term::GenericWithMean(..)
-            | Term::ThrustWith(..)
-            | Term::ThrustTilt(_)
-            | Term::ThrustWithRotorSpeed(_) => Ok(()),
+            // a nonlinear parameter's plausible range is its search range (`Term::hyper`): the
+            // selection rejects a value at either edge of it
+            Term::GroundCheesemanBennett
+            | Term::GroundSanchezCuevas
+            | Term::MotorLag
+            | Term::TiltLag(_)
+            | Term::TiltRateLimit(_)
+            | Term::TiltBacklash(_)
+            | Term::TiltBias(_)
+            | Term::VoltageSag => Ok(()),
+            Term::AccelBias | Term::ThrustAxisTilt | Term::Generic(_) => Ok(()),
             Term::ThrustCoefficient => within(v(1), 0.5, 1.5, "thrust factor"),
             // momentum theory gives 2; measured propellers lie within a few tenths of it
             Term::ThrustCurve => within(v(0), 1.0, 3.0, "rotor-speed exponent"),
@@ -1131,27 +731,7 @@ impl<'a> Library<'a> {
             Term::RotorDrag | Term::Inflow | Term::BodyDrag => {
                 within(v(0), 0.0, f64::INFINITY, "drag coefficient")
             }
-            Term::GroundCheesemanBennett => within(v(0), 0.1, 4.0, "strength"),
-            Term::GroundSanchezCuevas => within(v(0), 0.0, 8.0, "body lift K_b"),
             Term::Ceiling => within(v(1), 0.05, 4.0, "strength"),
-            Term::MotorLag | Term::TiltLag(_) => within(v(0), 0.003, 0.5, "time constant (s)"),
-            Term::TiltRateLimit(_) => within(v(0), 0.1, 10.0, "rate limit (rad/s)"),
-            Term::TiltBacklash(_) => within(v(0), 0.002, 0.25, "width (rad)"),
-            Term::TiltBias(_) => within(v(0).abs(), 0.0, 0.35, "|bias| (rad)"),
-            Term::VoltageSag => {
-                let e_max = self
-                    .data
-                    .signals
-                    .iter()
-                    .flat_map(|s| s.energy_j.iter().copied())
-                    .fold(0.0, f64::max);
-                within(
-                    v(0) * e_max,
-                    0.0,
-                    0.6,
-                    "relative voltage drop at the end of the log",
-                )
-            }
         }
     }
 }

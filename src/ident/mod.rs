@@ -14,6 +14,7 @@
 pub mod candidates;
 pub mod finish;
 pub mod fit;
+pub mod generic;
 pub mod plots;
 pub mod report;
 pub mod residual;
@@ -21,6 +22,7 @@ pub mod scorer;
 pub mod select;
 pub mod signals;
 pub mod smoother;
+pub mod term;
 
 use std::time::Instant;
 

@@ -384,8 +384,13 @@ pub fn build(id: &Identification) -> Report {
     }
 }
 
-fn param(f: &FittedTerm, k: usize) -> f64 {
-    f.params.get(k).map_or(f64::NAN, |p| p.value)
+/// The fitted parameter `name` of `f` (NaN when the term has none of that name, which the
+/// config reader then rejects).
+fn param(f: &FittedTerm, name: &str) -> f64 {
+    f.params
+        .iter()
+        .find(|p| p.name == name)
+        .map_or(f64::NAN, |p| p.value)
 }
 
 /// The vehicle model with the identified effects: `[vehicle]` with mass, c_f and CoM offset
@@ -396,75 +401,73 @@ pub fn identified_model(id: &Identification) -> (VehicleConfig, EffectsConfig) {
     let n = v.rotor_count;
     for f in &id.selection.named {
         match f.term {
-            Term::ThrustCoefficient => v.thrust_coefficient = param(f, 0),
-            Term::Mass => v.mass_kg = param(f, 0),
+            Term::ThrustCoefficient => v.thrust_coefficient = param(f, "thrust_coefficient"),
+            Term::Mass => v.mass_kg = param(f, "mass_kg"),
             Term::ComOffset => {
-                for a in 0..3 {
-                    v.com_offset_m[a] += param(f, a);
+                for (a, axis) in ["x_m", "y_m", "z_m"].iter().enumerate() {
+                    v.com_offset_m[a] += param(f, axis);
                 }
             }
             Term::AccelBias => {
-                for a in 0..3 {
-                    e.imu.accel_bias_m_s2[a] = param(f, a);
+                for (a, axis) in ["bias_x_m_s2", "bias_y_m_s2", "bias_z_m_s2"]
+                    .iter()
+                    .enumerate()
+                {
+                    e.imu.accel_bias_m_s2[a] = param(f, axis);
                 }
             }
             Term::RotorThrustLoss(i) => {
                 if e.aero.rotor_thrust_factors.len() != n {
                     e.aero.rotor_thrust_factors = vec![1.0; n];
                 }
-                e.aero.rotor_thrust_factors[i] = param(f, 0);
+                e.aero.rotor_thrust_factors[i] = param(f, "thrust_factor");
             }
-            Term::RotorDrag => e.aero.rotor_drag_coefficient = param(f, 0),
-            Term::BodyDrag => e.aero.body_drag_coefficient = param(f, 0),
-            Term::Inflow => e.aero.inflow_coefficient = param(f, 0),
+            Term::RotorDrag => e.aero.rotor_drag_coefficient = param(f, "coefficient"),
+            Term::BodyDrag => e.aero.body_drag_coefficient = param(f, "coefficient"),
+            Term::Inflow => e.aero.inflow_coefficient = param(f, "coefficient"),
             Term::GroundCheesemanBennett => {
                 e.aero.ground_effect = GroundEffectLaw::CheesemanBennett {
-                    strength: param(f, 0),
+                    strength: param(f, "strength"),
                 }
             }
             Term::GroundSanchezCuevas => {
                 e.aero.ground_effect = GroundEffectLaw::SanchezCuevas {
-                    body_lift: param(f, 0),
+                    body_lift: param(f, "body_lift"),
                 }
             }
             Term::Ceiling => {
                 e.aero.ceiling = Some(CeilingConfig {
-                    height_m: param(f, 0),
-                    strength: param(f, 1),
+                    height_m: param(f, "height_m"),
+                    strength: param(f, "strength"),
                 })
             }
-            Term::MotorLag => e.motor_time_constant_s = param(f, 0),
+            Term::MotorLag => e.motor_time_constant_s = param(f, "time_constant_s"),
             Term::TiltLag(i) => {
                 e.tilt_servo.rotor = Some(i);
-                e.tilt_servo.time_constant_s = param(f, 0);
+                e.tilt_servo.time_constant_s = param(f, "time_constant_s");
             }
             Term::TiltRateLimit(i) => {
                 e.tilt_servo.rotor = Some(i);
-                e.tilt_servo.rate_limit_rad_s = param(f, 0);
+                e.tilt_servo.rate_limit_rad_s = param(f, "rate_limit_rad_s");
             }
             Term::TiltBacklash(i) => {
                 e.tilt_servo.rotor = Some(i);
-                e.tilt_servo.backlash_rad = param(f, 0);
+                e.tilt_servo.backlash_rad = param(f, "width_rad");
             }
             Term::TiltBias(i) => {
                 e.tilt_servo.rotor = Some(i);
-                e.tilt_servo.bias_rad = param(f, 0);
+                e.tilt_servo.bias_rad = param(f, "bias_rad");
             }
             Term::VoltageSag => {
-                e.battery.sag_v_per_j = param(f, 0) * ASSUMED_NOMINAL_VOLTAGE_V;
+                e.battery.sag_v_per_j = param(f, "relative_sag_per_j") * ASSUMED_NOMINAL_VOLTAGE_V;
                 e.battery.nominal_voltage_v = ASSUMED_NOMINAL_VOLTAGE_V;
             }
-            Term::ThrustCurve => e.aero.thrust_curve_exponent = param(f, 0),
+            Term::ThrustCurve => e.aero.thrust_curve_exponent = param(f, "rotor_speed_exponent"),
             Term::ThrustAxisTilt => {
-                e.aero.thrust_axis_lean_rad = [param(f, 0), param(f, 1)];
+                e.aero.thrust_axis_lean_rad =
+                    [param(f, "lean_toward_x_rad"), param(f, "lean_toward_y_rad")];
             }
-            Term::TorqueBias(_)
-            | Term::ForceBias(_)
-            | Term::Generic(..)
-            | Term::GenericWithMean(..)
-            | Term::ThrustWith(..)
-            | Term::ThrustTilt(_)
-            | Term::ThrustWithRotorSpeed(_) => {}
+            Term::Generic(_) => {}
         }
     }
     if let Some((w, _)) = id.selection.wind {

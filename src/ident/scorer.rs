@@ -6,7 +6,7 @@ use std::collections::HashMap;
 
 use nalgebra::DVector;
 
-use super::candidates::{Library, Term, TermColumns};
+use super::candidates::{Generic, Library, Term, TermColumns};
 use super::fit::{
     BlockStats, Col, CrossValidation, block_stats, cross_validate, golden_section, nelder_mead,
     pooled, solve,
@@ -137,7 +137,10 @@ impl<'a> Scorer<'a> {
                 self.cache.remove(&old);
             }
         }
-        if !matches!(s.term, Term::Generic(..) | Term::GenericWithMean(..)) {
+        if !matches!(
+            s.term,
+            Term::Generic(Generic::Signal(..)) | Term::Generic(Generic::SignalWithMean(..))
+        ) {
             self.cache.insert(k, c.clone());
         }
         c

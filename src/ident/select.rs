@@ -21,7 +21,7 @@
 
 use std::collections::HashMap;
 
-use super::candidates::{Library, Param, Term};
+use super::candidates::{Generic, Library, Param, Term};
 use super::fit::{CrossValidation, jackknife};
 use super::residual::FitData;
 use super::scorer::{Model, Scorer, Selected};
@@ -652,10 +652,10 @@ fn wind_needed(scorer: &mut Scorer, trial: &Trial) -> Result<(), String> {
     // wind: the wind must explain clearly more than the calm drag with those forces
     let mut body_force = calm;
     for term in [
-        Term::ForceBias(0),
-        Term::ForceBias(1),
-        Term::ThrustTilt(0),
-        Term::ThrustTilt(1),
+        Term::Generic(Generic::ForceBias(0)),
+        Term::Generic(Generic::ForceBias(1)),
+        Term::Generic(Generic::ThrustTilt(0)),
+        Term::Generic(Generic::ThrustTilt(1)),
     ] {
         body_force = body_force.with(Selected {
             term,
@@ -805,7 +805,20 @@ fn effect_size(term: &Term, theta: &[f64]) -> Option<f64> {
         | Term::GroundCheesemanBennett => Some(x),
         // no limit is an infinite rate
         Term::TiltRateLimit(_) => Some(1.0 / x),
-        _ => None,
+        // laws whose every parameter value is an effect of some size
+        Term::GroundSanchezCuevas | Term::Ceiling => None,
+        // linear terms have no nonlinear parameter
+        Term::AccelBias
+        | Term::ThrustCoefficient
+        | Term::Mass
+        | Term::RotorThrustLoss(_)
+        | Term::ComOffset
+        | Term::RotorDrag
+        | Term::BodyDrag
+        | Term::Inflow
+        | Term::ThrustAxisTilt
+        | Term::ThrustCurve
+        | Term::Generic(_) => None,
     }
 }
 

@@ -250,7 +250,7 @@ impl Term {
             // the fit is sharply peaked at the true limit (a lower limit accumulates deficits)
             Term::TiltRateLimit(_) => vec![Hyper {
                 grid: 21,
-                ..h("rate_limit_rad_s", "rad/s", 0.2, 10.0, true)
+                ..h("rate_limit_rad_s", "rad/s", 0.05, 10.0, true)
             }],
             Term::TiltBacklash(_) => vec![h("width_rad", "rad", 0.002, 0.25, true)],
             Term::TiltBias(_) => vec![Hyper {

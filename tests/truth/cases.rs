@@ -1,4 +1,4 @@
-//! The benchmark cases (22 hexarotor flights over a box, 5 quadrotor fan-wind flights), the
+//! The benchmark cases (24 hexarotor flights over a box, 5 quadrotor fan-wind flights), the
 //! effects each one expects `tiltsim identify` to name, and the flight loop that makes a log.
 
 use nalgebra::{UnitQuaternion, Vector3};
@@ -100,7 +100,7 @@ fn with_parameter(
     case
 }
 
-/// The 22 hexarotor cases.
+/// The 24 hexarotor cases.
 pub fn hexarotor_cases() -> Vec<Case> {
     let e = Effects::default;
     let drag = ["rotor_drag", "body_drag", "inflow"]
@@ -216,6 +216,35 @@ pub fn hexarotor_cases() -> Vec<Case> {
                 ..e()
             },
             &[("tilt_lag", Some(2))],
+        ),
+        // a slow servo: the commanded tilts reach 0.22 rad/s, the limit binds at their peaks
+        with_parameter(
+            hex(
+                "tilt-rate-limit-r3",
+                24,
+                Effects {
+                    tilt_rate_limit: Some((2, 0.12)),
+                    ..e()
+                },
+                &[("tilt_lag", Some(3))],
+            ),
+            "tilt_lag",
+            "rate_limit_rad_s",
+            0.12,
+        ),
+        with_parameter(
+            hex(
+                "inflow",
+                25,
+                Effects {
+                    inflow: Some(0.003),
+                    ..e()
+                },
+                &[("inflow", None)],
+            ),
+            "inflow",
+            "coefficient",
+            0.003,
         ),
         hex(
             "tilt-bias-r5",
@@ -361,6 +390,9 @@ fn acting_tilts(e: &Effects, prev: &[f64], cmd: &[f64], dt_s: f64) -> Vec<f64> {
     let mut out = cmd.to_vec();
     if let Some((i, tau)) = e.tilt_lag {
         out[i] = effects::first_order_step(prev[i], cmd[i], tau, dt_s);
+    }
+    if let Some((i, rate)) = e.tilt_rate_limit {
+        out[i] = effects::rate_limited_step(prev[i], cmd[i], rate, dt_s);
     }
     if let Some((i, w)) = e.tilt_backlash {
         out[i] = effects::backlash_step(prev[i], cmd[i], w);

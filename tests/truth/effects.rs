@@ -30,6 +30,10 @@ pub struct Effects {
     pub tilt_lag: Option<(usize, f64)>,
     /// (rotor, bias rad) of a tilt servo.
     pub tilt_bias: Option<(usize, f64)>,
+    /// (rotor, rate limit rad/s) of a slow tilt servo.
+    pub tilt_rate_limit: Option<(usize, f64)>,
+    /// k of the axial-inflow thrust change dT_i = -k w_i (a_i . v_air,i), N/(rad/s m/s).
+    pub inflow: Option<f64>,
     /// (rotor, total play width rad) of a tilt servo.
     pub tilt_backlash: Option<(usize, f64)>,
     /// Accelerometer bias in B, m/s^2.
@@ -106,6 +110,23 @@ pub fn thrust_power_law(c_f: f64, rotor_speed_rad_s: f64, hover_speed_rad_s: f64
 /// First-order lag x' = (u - x) / tau, one exact step of a held input over dt.
 pub fn first_order_step(x: f64, u: f64, tau_s: f64, dt_s: f64) -> f64 {
     u + (x - u) * (-dt_s / tau_s).exp()
+}
+
+/// A servo that moves toward its command at no more than `rate` (rad/s).
+pub fn rate_limited_step(y: f64, u: f64, rate_rad_s: f64, dt_s: f64) -> f64 {
+    let step = rate_rad_s * dt_s;
+    y + (u - y).clamp(-step, step)
+}
+
+/// Momentum theory for a rotor moving along its axis at v_a: the inflow grows, the thrust
+/// falls, to first order dT = -k w v_a (and rises when the air comes up through the disk).
+pub fn inflow_thrust_change(
+    k: f64,
+    rotor_speed_rad_s: f64,
+    axis: &Vector3<f64>,
+    v_air: &Vector3<f64>,
+) -> f64 {
+    -k * rotor_speed_rad_s * axis.dot(v_air)
 }
 
 /// Backlash (play) of total width w: the output moves only when the input pushes it,

@@ -171,6 +171,9 @@ impl Plant {
                 ratio *= effects::translational_lift_ratio(k, &a, &v_hub_b);
             }
             let mut fi = a * (self.base_thrust(w_rad_s[i]) * ratio);
+            if let Some(k) = e.inflow {
+                fi += a * effects::inflow_thrust_change(k, w_rad_s[i], &a, &v_hub_b);
+            }
             if let Some(k) = e.rotor_drag {
                 fi += effects::rotor_drag_force(k, w_rad_s[i], &a, &v_hub_b);
             }

@@ -242,3 +242,108 @@ pub const OFFBOARD: u32 = 0x0006_0000;
 pub fn param_id(name: &str) -> mavlink::types::CharArray<16> {
     name.into()
 }
+
+/// The vehicle's sim time stamp of a message, ms since boot, for the messages that carry one.
+pub fn time_boot_ms(m: &MavMessage) -> Option<u32> {
+    match m {
+        MavMessage::SYSTEM_TIME(d) => Some(d.time_boot_ms),
+        MavMessage::ATTITUDE(d) => Some(d.time_boot_ms),
+        MavMessage::ATTITUDE_QUATERNION(d) => Some(d.time_boot_ms),
+        MavMessage::GLOBAL_POSITION_INT(d) => Some(d.time_boot_ms),
+        MavMessage::LOCAL_POSITION_NED(d) => Some(d.time_boot_ms),
+        _ => None,
+    }
+}
+
+/// Where a message sits on the vehicle's clock, from the order of the stream: it was sent no
+/// earlier than the stamp of the last stamped message before it, and no later than the stamp
+/// of the first one after it (ms; `None` when there is none on that side).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SimWindow {
+    pub after_ms: Option<u32>,
+    pub before_ms: Option<u32>,
+}
+
+impl Gcs {
+    pub fn set_param(&mut self, name: &str, v: f32) {
+        self.send(&MavMessage::PARAM_SET(PARAM_SET_DATA {
+            param_value: v,
+            target_system: 1,
+            target_component: 1,
+            param_id: param_id(name),
+            param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
+        }));
+        assert!(
+            self.wait(10.0, |m| {
+                matches!(m, MavMessage::PARAM_VALUE(p) if p.param_id.to_str().is_ok_and(|s| s == name))
+                    .then_some(())
+            })
+            .is_some(),
+            "PARAM_VALUE echo of {name}"
+        );
+    }
+
+    /// Reads every datagram already queued on the socket into `log`, without waiting.
+    pub fn drain(&mut self) {
+        self.sock.set_nonblocking(true).expect("nonblocking");
+        loop {
+            let mut buf = [0u8; 2048];
+            let Ok((n, _)) = self.sock.recv_from(&mut buf) else {
+                break;
+            };
+            let mut reader = mavlink::MavlinkReader::new(&buf[..n]);
+            while let Ok((_, m)) = reader.read_any_message::<MavMessage>() {
+                self.log.push((Instant::now(), m));
+            }
+        }
+        self.sock.set_nonblocking(false).expect("blocking");
+    }
+
+    /// The latest sim time stamp received so far, ms.
+    pub fn last_sim_ms(&self) -> Option<u32> {
+        self.log.iter().rev().find_map(|(_, m)| time_boot_ms(m))
+    }
+
+    /// Waits (up to `wall_timeout_s`) until the vehicle's clock has passed `t_ms`; returns
+    /// the stamp that showed it.
+    pub fn wait_sim_ms(&mut self, t_ms: u32, wall_timeout_s: f64) -> Option<u32> {
+        self.wait(wall_timeout_s, |m| time_boot_ms(m).filter(|t| *t >= t_ms))
+    }
+
+    /// An upper bound on the sim time at which the vehicle had handled everything sent so far:
+    /// a PARAM_REQUEST_READ is answered after the earlier datagrams, and the first stamp after
+    /// its answer was sent later still.
+    pub fn sync_sim_ms(&mut self) -> u32 {
+        self.send(&MavMessage::PARAM_REQUEST_READ(PARAM_REQUEST_READ_DATA {
+            param_index: -1,
+            param_id: param_id("COM_DL_LOSS_T"),
+            target_system: 1,
+            target_component: 1,
+        }));
+        self.wait(10.0, |m| {
+            matches!(m, MavMessage::PARAM_VALUE(_)).then_some(())
+        })
+        .expect("PARAM_VALUE answers PARAM_REQUEST_READ");
+        self.wait(10.0, time_boot_ms).expect("a stamped message")
+    }
+
+    /// Every logged message matching `f`, with its place on the vehicle's clock.
+    pub fn on_sim_clock(&self, f: impl Fn(&MavMessage) -> bool) -> Vec<(SimWindow, MavMessage)> {
+        let stamps: Vec<Option<u32>> = self.log.iter().map(|(_, m)| time_boot_ms(m)).collect();
+        let mut out = Vec::new();
+        for (i, (_, m)) in self.log.iter().enumerate() {
+            if f(m) {
+                let after_ms = stamps[..i].iter().rev().find_map(|t| *t);
+                let before_ms = stamps[i + 1..].iter().find_map(|t| *t);
+                out.push((
+                    SimWindow {
+                        after_ms,
+                        before_ms,
+                    },
+                    m.clone(),
+                ));
+            }
+        }
+        out
+    }
+}

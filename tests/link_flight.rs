@@ -245,7 +245,10 @@ fn rtl_climbs_returns_lands_and_disarms() {
 
 #[test]
 fn offboard_holds_position_while_rolled_10_degrees() {
+    // Judged on the vehicle's clock: at 4x a test thread starved for COM_OF_LOSS_T of sim time
+    // would lose the offboard stream, so the loss timeout is raised to 5 s (1.25 s of wall time).
     let mut g = Gcs::start(4.0, None);
+    g.set_param("COM_OF_LOSS_T", OFFBOARD_LOSS_S);
     g.arm_and_take_off(2.0);
     let position = MavMessage::SET_POSITION_TARGET_LOCAL_NED(SET_POSITION_TARGET_LOCAL_NED_DATA {
         x: 1.0,
@@ -274,34 +277,44 @@ fn offboard_holds_position_while_rolled_10_degrees() {
     );
     g.send(&position);
     assert_eq!(g.set_mode(6, 0), MavResult::MAV_RESULT_ACCEPTED);
-    let stream = |g: &mut Gcs, msgs: &[&MavMessage], wall_s: f64| {
-        let end = std::time::Instant::now() + std::time::Duration::from_secs_f64(wall_s);
-        while std::time::Instant::now() < end {
-            for m in msgs {
-                g.send(m);
-            }
-            g.wait(0.02, |_| None::<()>);
+    let t0 = g.sync_sim_ms();
+    // 6 s to the position, 6 s to settle the roll, then measure over 4 s, all of sim time
+    g.stream_until_sim_ms(&[&position], t0 + 6000, 60.0);
+    let from = g.stream_until_sim_ms(&[&position, &roll], t0 + 12000, 60.0);
+    let to = g.stream_until_sim_ms(&[&position, &roll], from + 4000, 60.0);
+    let offboard = g.on_sim_clock(|m| matches!(m, MavMessage::HEARTBEAT(_)));
+    for (w, m) in &offboard {
+        if w.after_ms.is_some_and(|t| t >= t0) && w.before_ms.is_some_and(|t| t <= to) {
+            assert!(
+                matches!(m, MavMessage::HEARTBEAT(h) if h.custom_mode == OFFBOARD),
+                "OFFBOARD while the setpoints kept coming: {m:?} at {w:?}"
+            );
         }
-    };
-    stream(&mut g, &[&position], 1.5);
-    stream(&mut g, &[&position, &roll], 1.5);
-    // measure over 1 s of wall time (10 s of sim) while both setpoints keep coming
-    let mut att = Vec::new();
-    let mut pos = Vec::new();
-    let end = std::time::Instant::now() + std::time::Duration::from_secs(1);
-    while std::time::Instant::now() < end {
-        g.send(&position);
-        g.send(&roll);
-        g.wait(0.02, |m| {
-            match m {
-                MavMessage::ATTITUDE(a) => att.push(a.roll),
-                MavMessage::LOCAL_POSITION_NED(l) => pos.push((l.x, l.y, l.z)),
-                _ => {}
-            }
-            None::<()>
-        });
     }
-    assert!(att.len() > 10 && !pos.is_empty());
+    let stamped = |m: &MavMessage| time_boot_ms(m).is_some_and(|t| t >= from && t <= to);
+    let att: Vec<f32> = g
+        .log
+        .iter()
+        .filter_map(|(_, m)| match m {
+            MavMessage::ATTITUDE(a) if stamped(m) => Some(a.roll),
+            _ => None,
+        })
+        .collect();
+    let pos: Vec<(f32, f32, f32)> = g
+        .log
+        .iter()
+        .filter_map(|(_, m)| match m {
+            MavMessage::LOCAL_POSITION_NED(l) if stamped(m) => Some((l.x, l.y, l.z)),
+            _ => None,
+        })
+        .collect();
+    // 15 Hz ATTITUDE and 1 Hz LOCAL_POSITION_NED over 4 s of sim time
+    assert!(
+        att.len() > 40 && pos.len() >= 3,
+        "{} {}",
+        att.len(),
+        pos.len()
+    );
     for r in &att {
         assert!(
             (r.to_degrees() - 10.0).abs() < 0.5,
@@ -315,9 +328,29 @@ fn offboard_holds_position_while_rolled_10_degrees() {
             "position held while rolled: {x} {y} {z}"
         );
     }
-    // setpoints stop: HOLD after COM_OF_LOSS_T
-    assert!(g.wait_mode(5.0, HOLD), "falls back to HOLD");
+    // setpoints stop: HOLD after COM_OF_LOSS_T of sim time, neither before nor much after
+    g.drain();
+    let silent_from = g.last_sim_ms().expect("stamps");
+    g.send(&position);
+    g.send(&roll);
+    let silent_by = g.sync_sim_ms();
+    let loss_ms = (OFFBOARD_LOSS_S * 1000.0) as u32;
+    g.wait_sim_ms(silent_by + loss_ms + 1500, 30.0)
+        .expect("the clock runs on");
+    let hold = g.on_sim_clock(|m| matches!(m, MavMessage::HEARTBEAT(h) if h.custom_mode == HOLD));
+    let (w, _) = hold
+        .iter()
+        .find(|(w, _)| w.after_ms.is_some_and(|t| t >= silent_from))
+        .expect("falls back to HOLD");
+    assert!(
+        w.before_ms.is_some_and(|t| t > silent_from + loss_ms)
+            && w.after_ms.is_some_and(|t| t < silent_by + loss_ms + 1500),
+        "HOLD sent in {w:?}, setpoints stopped in {silent_from}..{silent_by} ms"
+    );
 }
+
+/// COM_OF_LOSS_T for the offboard tests, s.
+const OFFBOARD_LOSS_S: f32 = 5.0;
 
 #[test]
 fn mission_file_loaded_at_start_flies_the_thesis_flight_over_the_table() {

@@ -258,19 +258,28 @@ fn ned_at_the_boundary_north_west_up_and_heading() {
             target_component: 1,
             ..Default::default()
         });
+    // At 4x a test thread starved for COM_OF_LOSS_T (1 s of sim time) would lose the stream:
+    // raise it to 5 s and judge on the vehicle's clock.
+    g.set_param("COM_OF_LOSS_T", 5.0);
     for _ in 0..5 {
         g.send(&north_west);
         g.wait(0.02, |_| None::<()>);
     }
     assert_eq!(g.set_mode(6, 0), MavResult::MAV_RESULT_ACCEPTED);
-    let end = std::time::Instant::now() + std::time::Duration::from_secs(8);
-    let mut last = None;
-    while std::time::Instant::now() < end {
-        g.send(&north_west);
-        if let Some(p) = g.wait_position(0.05, |_| true) {
-            last = Some(p);
+    let t0 = g.sync_sim_ms();
+    let to = g.stream_until_sim_ms(&[&north_west], t0 + 30_000, 120.0);
+    for (w, m) in g.on_sim_clock(|m| matches!(m, MavMessage::HEARTBEAT(_))) {
+        if w.after_ms.is_some_and(|t| t >= t0) && w.before_ms.is_some_and(|t| t <= to) {
+            assert!(
+                matches!(&m, MavMessage::HEARTBEAT(h) if h.custom_mode == OFFBOARD),
+                "OFFBOARD while the setpoints kept coming: {m:?}"
+            );
         }
     }
+    let last = g.log.iter().rev().find_map(|(_, m)| match m {
+        MavMessage::GLOBAL_POSITION_INT(p) => Some(p.clone()),
+        _ => None,
+    });
     let p = last.unwrap();
     assert!(p.lat > home.lat, "north raises latitude");
     assert!(p.lon < home.lon, "west lowers longitude");

@@ -347,3 +347,29 @@ impl Gcs {
         out
     }
 }
+
+impl Gcs {
+    /// Sends `msgs` every ~20 ms of wall time until the vehicle's clock has passed `t_ms`
+    /// (panics after `wall_timeout_s`). Returns the last stamp seen.
+    pub fn stream_until_sim_ms(
+        &mut self,
+        msgs: &[&MavMessage],
+        t_ms: u32,
+        wall_timeout_s: f64,
+    ) -> u32 {
+        let end = Instant::now() + Duration::from_secs_f64(wall_timeout_s);
+        loop {
+            for m in msgs {
+                self.send(m);
+            }
+            self.wait(0.02, |_| None::<()>);
+            if let Some(t) = self.last_sim_ms().filter(|t| *t >= t_ms) {
+                return t;
+            }
+            assert!(
+                Instant::now() < end,
+                "the vehicle's clock reaches {t_ms} ms"
+            );
+        }
+    }
+}

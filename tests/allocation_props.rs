@@ -5,6 +5,7 @@ mod common;
 use common::{attitude, rotor_inputs, thesis_geometry};
 use nalgebra::SMatrix;
 use proptest::prelude::*;
+use tiltsim::config::Allocation;
 use tiltsim::model::allocation::{
     Vec6, Vec12, jerk_matrix, normalise, null_space_project, pseudo_inverse, solve_allocation,
 };
@@ -73,6 +74,28 @@ proptest! {
         let without = solve_allocation(&a, &v, &Vec12::zeros(), 3270.0, 0.0).unwrap();
         prop_assert!((a * with_z - v).norm() < 1e-7 * (1.0 + v.norm()));
         prop_assert!((a * (with_z - without)).norm() < 1e-7 * (1.0 + v.norm()));
+    }
+
+    /// `allocation = "plain"` is the literal eq. 4.9: u = A^+ (v) + (I - A^+ A) z with the
+    /// Moore-Penrose inverse of the raw A, here from nalgebra's SVD (not the code's Cholesky
+    /// solve). It tracks the jerk reference as exactly as the normalised reading (A A^+ = I), and
+    /// without z it is the smallest raw-norm solution, which the normalised one is not.
+    #[test]
+    fn plain_allocation_is_the_moore_penrose_solution(rotors in rotor_inputs(), r in attitude(), v in vec6(), z in vec12()) {
+        let g = thesis_geometry();
+        let inv = g.inertia.try_inverse().unwrap();
+        let a = jerk_matrix(&g, &r, &inv, &rotors);
+        let scale = Allocation::Plain.omega_scale(3270.0);
+        prop_assert_eq!(scale, 1.0);
+        let svd_pinv = a.pseudo_inverse(1e-12).unwrap();
+        let literal = svd_pinv * v + (SMatrix::<f64, 12, 12>::identity() - svd_pinv * a) * z;
+        let plain = solve_allocation(&a, &v, &z, scale, 0.0).unwrap();
+        prop_assert!((plain - literal).norm() < 1e-6 * (1.0 + literal.norm()), "{plain} vs {literal}");
+        prop_assert!((a * plain - v).norm() < 1e-7 * (1.0 + v.norm()));
+        let min_norm = solve_allocation(&a, &v, &Vec12::zeros(), scale, 0.0).unwrap();
+        let normalised = solve_allocation(&a, &v, &Vec12::zeros(), 3270.0, 0.0).unwrap();
+        prop_assert!((a * normalised - v).norm() < 1e-7 * (1.0 + v.norm()));
+        prop_assert!(min_norm.norm() <= normalised.norm() * (1.0 + 1e-9));
     }
 }
 

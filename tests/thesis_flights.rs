@@ -161,7 +161,7 @@ fn every_thesis_flight_tracks_as_the_summary_table_reports() {
     assert_eq!(runs().len(), 9);
     for (flight, setup, rms, max) in TRACKING {
         let r = &run(flight, setup).summary;
-        assert!(r.completed, "{flight} {setup}: numerical fault");
+        assert!(r.completed, "{flight} {setup}: {:?}", r.stopped);
         // Only the unaware controller of flight 1 misses B (it hovers 6.5 cm above, claim 2).
         let misses = flight == "flight1" && setup == Setup::ExtendedModel;
         assert_eq!(
@@ -459,4 +459,78 @@ fn two_runs_give_byte_identical_logs() {
     fly(&config, m, Setup::ExtendedControl, Some(&mut b)).unwrap();
     assert!(a.len() > 100_000, "the log has content ({} bytes)", a.len());
     assert!(a == b, "logs differ");
+}
+
+/// The thesis' literal reading of eq. 4.9 (`allocation = "plain"`) with control and physics at
+/// `rate_hz` (docs/thesis-reproduction.md, "The plain Moore-Penrose reading").
+fn plain_config(rate_hz: u64) -> tiltsim::config::Config {
+    let mut c = thesis_config();
+    c.controller.allocation = tiltsim::config::Allocation::Plain;
+    c.sim.physics_rate_hz = rate_hz;
+    c.sim.control_rate_hz = rate_hz;
+    c
+}
+
+fn fly_plain(rate_hz: u64, flight: usize, setup: Setup) -> RunResult {
+    let mission = &Mission::builtin().unwrap()[flight - 1];
+    fly(&plain_config(rate_hz), mission, setup, None).unwrap()
+}
+
+#[test]
+fn the_plain_reading_diverges_at_1_khz_and_the_runner_stops_it_saying_when() {
+    // Regression value of the plain table: the reference of flight 1 at a 1 ms step is stopped
+    // at t = 8.78 s (the move runs 2..10 s), 1 m behind its reference.
+    let r = fly_plain(1000, 1, Setup::Reference);
+    let why = r.summary.stopped.clone().expect("stopped");
+    assert!(!r.summary.completed && !r.summary.reached_goal);
+    assert!(why.starts_with("diverged at t = 8.78 s"), "{why}");
+    assert!(
+        (r.summary.duration_s - 8.78).abs() < 0.01,
+        "{}",
+        r.summary.duration_s
+    );
+    assert!(
+        r.samples
+            .iter()
+            .all(|s| s.p.iter().chain(&s.omega_sq).all(|x| x.is_finite()))
+    );
+}
+
+#[test]
+fn the_plain_reading_at_50_khz_returns_to_omega_rest() {
+    // A plain run that completes returns to the cost's minimum: the reference of flight 3 at a
+    // 20 us step ends at Omega_i = Omega_rest (hand value, as in claim 1) and alpha_i ~ 0 at B.
+    let r = fly_plain(50_000, 3, Setup::Reference);
+    assert!(
+        r.summary.completed && r.summary.reached_goal,
+        "{:?}",
+        r.summary.stopped
+    );
+    for w in final_omega(&r) {
+        assert!((w - omega_rest()).abs() < 1e-4, "Omega {w}");
+    }
+    // The tilts end within 4e-5 rad of 0 (measured), in the alternating pattern of the null space
+    // that makes no net wrench and that the cost (on Omega only, eq. 4.19) does not act on.
+    let alpha = r.summary.final_alpha_rad;
+    assert!(alpha.iter().all(|a| a.abs() < 1e-4), "{alpha:?}");
+    // The unaware controller of flight 1 completes too, and holds B the way the thesis describes:
+    // Omega stays at Omega_rest (within 0.2 %; measured 3267.5) and the tilts stay open
+    // (|alpha_i| 16-17 deg at B: regression values), where the normalised reading lowers Omega
+    // to 3055 and holds +-1.2 deg (claim 2).
+    let u = fly_plain(50_000, 1, Setup::ExtendedModel);
+    assert!(
+        u.summary.completed && u.summary.reached_goal,
+        "{:?}",
+        u.summary.stopped
+    );
+    let mean = u.summary.final_mean_omega_sq;
+    assert!(
+        (mean - omega_rest()).abs() < 0.002 * omega_rest(),
+        "mean Omega {mean}"
+    );
+    let alpha = deg(&u.summary.final_alpha_rad);
+    assert!(
+        alpha.iter().all(|a| a.abs() > 15.0 && a.abs() < 18.0),
+        "{alpha:?}"
+    );
 }

@@ -138,6 +138,37 @@ pub enum AccelerationFeedback {
     Measured,
 }
 
+/// How eq. 4.9's pseudo-inverse weighs the actuator rates (docs/model.md item 9).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Allocation {
+    /// Minimum norm in (Omega_dot / Omega_rest, omega_alpha): our default.
+    Normalised,
+    /// The literal Moore-Penrose inverse of A in (Omega_dot, omega_alpha): the thesis' reading.
+    /// Stiff: it needs a control and physics step of tens of microseconds.
+    Plain,
+}
+
+impl Allocation {
+    pub const NAMES: &str = "normalised or plain";
+
+    pub fn parse(name: &str) -> Option<Allocation> {
+        match name {
+            "normalised" => Some(Allocation::Normalised),
+            "plain" => Some(Allocation::Plain),
+            _ => None,
+        }
+    }
+
+    /// The unit of Omega_dot in the allocation, (rad/s)^2: Omega_rest, or 1 for the plain inverse.
+    pub fn omega_scale(self, omega_rest: f64) -> f64 {
+        match self {
+            Allocation::Normalised => omega_rest,
+            Allocation::Plain => 1.0,
+        }
+    }
+}
+
 /// Actuator limits of the plant (chosen for a 2 kg, 12-inch vehicle; the thesis gives none).
 #[derive(Clone, Debug, PartialEq)]
 pub struct LimitsConfig {
@@ -230,6 +261,8 @@ impl VehicleConfig {
 pub struct ControllerConfig {
     pub setup: Setup,
     pub acceleration_feedback: AccelerationFeedback,
+    /// The weighting of eq. 4.9's pseudo-inverse.
+    pub allocation: Allocation,
     /// K_p1..K_p3 diagonals (eq. 4.11): acceleration, velocity, position error gains.
     pub k_p1: [f64; 3],
     pub k_p2: [f64; 3],
@@ -694,6 +727,19 @@ fn read_controller(
             AccelerationFeedback::Model
         }
     };
+    let allocation_name = s.string("allocation");
+    let allocation = Allocation::parse(&allocation_name).unwrap_or_else(|| {
+        if s.has("allocation") {
+            s.problem(
+                "allocation",
+                format!(
+                    "unknown value \"{allocation_name}\"; expected {}",
+                    Allocation::NAMES
+                ),
+            );
+        }
+        Allocation::Normalised
+    });
     let gains = |s: &mut Section, key: &str| {
         let g = s.vec3(key);
         if g.iter().any(|x| *x <= 0.0) {
@@ -721,6 +767,7 @@ fn read_controller(
     let c = ControllerConfig {
         setup,
         acceleration_feedback,
+        allocation,
         k_p1,
         k_p2,
         k_p3,
@@ -809,6 +856,26 @@ mod tests {
         assert_eq!(c.vehicle.thrust_coefficient, 1e-3);
         assert_eq!(c.controller.k_p3, [100.0; 3]);
         assert!((c.vehicle.rotor_radius_m() - 0.1524).abs() < 1e-12);
+    }
+
+    #[test]
+    fn an_unknown_allocation_names_the_key_and_the_allowed_values() {
+        let err = from_sources(&[("my.toml", "[controller]\nallocation = \"raw\"\n")]).unwrap_err();
+        let ConfigError::Invalid(issues) = err else {
+            panic!("expected Invalid, got {err}")
+        };
+        assert!(
+            issues.iter().any(|i| i.key == "controller.allocation"
+                && i.reason.contains("\"raw\"")
+                && i.reason.contains("normalised or plain")),
+            "{issues:?}"
+        );
+        let plain = from_sources(&[("p.toml", "[controller]\nallocation = \"plain\"\n")]).unwrap();
+        assert_eq!(plain.controller.allocation, Allocation::Plain);
+        assert_eq!(
+            default_config().unwrap().controller.allocation,
+            Allocation::Normalised
+        );
     }
 
     #[test]

@@ -78,7 +78,7 @@ impl Controller {
             attitude_gains: ErrorGains::attitude(gains),
             inertia_inv,
             omega_min_sq: gains.omega_min_rad_s.powi(2),
-            omega_scale: omega_rest,
+            omega_scale: gains.allocation.omega_scale(omega_rest),
             health: ActuatorHealth::default(),
             model_terms: None,
             last: ControllerDiagnostics {
@@ -214,7 +214,8 @@ impl Controller {
         let mut a = a;
         remove_broken_actuators(&mut a, &mut z, &self.health);
 
-        // (4.9) [Omega_dot; omega_alpha] = A^+ (v - b) + (I - A^+ A) z, in normalised actuator units
+        // (4.9) [Omega_dot; omega_alpha] = A^+ (v - b) + (I - A^+ A) z, in normalised actuator
+        // units, or in raw ones (omega_scale = 1) with `allocation = "plain"`
         let (u, ok) = match solve_allocation(&a, &(v - b), &z, self.omega_scale, g.damping) {
             Ok(u) => (u, true),
             // Rank lost even with damping: only the cost acts, which drives Omega away from 0.

@@ -56,7 +56,7 @@ pub fn run_and_write(
             let s = &result.summary;
             progress(&format!(
                 "[{k}/{total}] {}/{}: {:.1} s simulated in {:.2} s ({:.0}x real time), energy {:.3} J, \
-                 RMS error {:.4} m, goal {}",
+                 RMS error {:.4} m, goal {}{}",
                 mission.name,
                 setup,
                 s.duration_s,
@@ -68,7 +68,10 @@ pub fn run_and_write(
                     "reached"
                 } else {
                     "NOT reached"
-                }
+                },
+                s.stopped
+                    .as_ref()
+                    .map_or(String::new(), |why| format!("; stopped: {why}"))
             ));
             runs.push(result.summary);
             samples.push((setup, result.samples));
@@ -122,7 +125,11 @@ pub fn summary_markdown(runs: &[RunSummary]) -> String {
             r.final_mean_omega_sq,
             r.min_omega_sq,
             r.time_over_surface_s,
-            if r.reached_goal { "yes" } else { "no" },
+            match (&r.stopped, r.reached_goal) {
+                (Some(why), _) => format!("no: {why}"),
+                (None, true) => "yes".into(),
+                (None, false) => "no".into(),
+            },
         ));
     }
     s

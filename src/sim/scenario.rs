@@ -35,6 +35,11 @@ pub const BUILTIN_MISSIONS: [(&str, &str); 3] = [
 pub const GOAL_TOLERANCE_M: f64 = 0.05;
 pub const GOAL_SPEED_TOLERANCE_M_S: f64 = 0.05;
 
+/// A run whose vehicle strays this far from its reference has diverged, and the runner stops it
+/// there rather than fly a wreck to the end (turned over, or a metre off a path it tracks to mm).
+pub const DIVERGED_POSITION_ERROR_M: f64 = 1.0;
+pub const DIVERGED_ATTITUDE_ERROR_RAD: f64 = std::f64::consts::FRAC_PI_2;
+
 /// A scripted flight: hover at the start, rest-to-rest moves through the waypoints, hold.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Mission {
@@ -186,8 +191,10 @@ pub struct RunSummary {
     pub time_over_surface_s: f64,
     pub final_position_m: [f64; 3],
     pub reached_goal: bool,
-    /// False when the run stopped on a numerical fault.
+    /// False when the run stopped early (see `stopped`).
     pub completed: bool,
+    /// Why and when the run stopped before its end: diverged, or a numerical fault.
+    pub stopped: Option<String>,
 }
 
 /// A finished run: its summary and its samples.
@@ -265,6 +272,7 @@ pub fn fly_with_faults(
     let (mut sum_sq, mut max_e, mut max_att, mut n, mut min_w, mut max_alpha, mut over) =
         (0.0, 0.0f64, 0.0f64, 0usize, f64::INFINITY, 0.0f64, 0.0);
     let mut tick: u64 = 0;
+    let mut stopped = None;
     loop {
         if tick.is_multiple_of(log_every) {
             let tel = vehicle.telemetry();
@@ -272,7 +280,19 @@ pub fn fly_with_faults(
             let r = *tel.q_wb.to_rotation_matrix().matrix();
             sum_sq += e * e;
             max_e = max_e.max(e);
-            max_att = max_att.max(rotation_angle(&r, &tel.reference.r));
+            let att = rotation_angle(&r, &tel.reference.r);
+            max_att = max_att.max(att);
+            if e > DIVERGED_POSITION_ERROR_M || att > DIVERGED_ATTITUDE_ERROR_RAD {
+                stopped = Some(format!(
+                    "diverged at t = {:.2} s: position error {e:.2} m, attitude error {:.0} deg \
+                     (limits {DIVERGED_POSITION_ERROR_M} m, 90 deg), at ({:.2}, {:.2}, {:.2}) m",
+                    tel.time.as_secs_f64(),
+                    att.to_degrees(),
+                    tel.p_w.x,
+                    tel.p_w.y,
+                    tel.p_w.z
+                ));
+            }
             n += 1;
             let omega_sq = tel.rotor_speed_rad_s.map(|w| w * w);
             min_w = omega_sq.iter().copied().fold(min_w, f64::min);
@@ -296,7 +316,13 @@ pub fn fly_with_faults(
                 w.write_row(&tel, &omega_cmd, &alpha_cmd)?;
             }
         }
-        if vehicle.time() >= end || vehicle.phase() == super::Phase::Fault {
+        if vehicle.phase() == super::Phase::Fault {
+            stopped = Some(format!(
+                "numerical fault at t = {:.2} s: controller output or plant state not finite",
+                vehicle.time().as_secs_f64()
+            ));
+        }
+        if vehicle.time() >= end || stopped.is_some() {
             break;
         }
         while pending.last().is_some_and(|f| f.at <= vehicle.time()) {
@@ -312,7 +338,7 @@ pub fn fly_with_faults(
     }
     let tel = vehicle.telemetry();
     let goal = mission.goal();
-    let completed = vehicle.phase() != super::Phase::Fault;
+    let completed = stopped.is_none();
     let summary = RunSummary {
         flight: mission.name.clone(),
         setup,
@@ -333,6 +359,7 @@ pub fn fly_with_faults(
             && (tel.p_w - goal.p).norm() < GOAL_TOLERANCE_M
             && tel.v_w.norm() < GOAL_SPEED_TOLERANCE_M_S,
         completed,
+        stopped,
     };
     Ok(RunResult { summary, samples })
 }

@@ -534,3 +534,27 @@ fn the_plain_reading_at_50_khz_returns_to_omega_rest() {
         "{alpha:?}"
     );
 }
+
+#[test]
+fn the_plain_reading_breaks_on_the_sampling_at_1_khz_and_on_the_servo_limit_at_20_us() {
+    // The diagnosis of the plain table: at 1 ms lifting the 6 rad/s tilt-rate limit makes the
+    // reference of flight 1 diverge sooner (5.14 s instead of 8.78 s), so the sampling breaks it;
+    // at 20 us it diverges with the limit (7.39 s) and completes at rest in B without it.
+    let lifted = |rate_hz: u64| {
+        let mut c = plain_config(rate_hz);
+        c.vehicle.limits.tilt_rate_max_rad_s = 1000.0;
+        fly(&c, &Mission::builtin().unwrap()[0], Setup::Reference, None).unwrap()
+    };
+    let sampled = lifted(1000).summary;
+    assert!(
+        !sampled.completed && (sampled.duration_s - 5.14).abs() < 0.01,
+        "{sampled:?}"
+    );
+    let limited = fly_plain(50_000, 1, Setup::Reference).summary;
+    assert!(
+        !limited.completed && (limited.duration_s - 7.39).abs() < 0.01,
+        "{limited:?}"
+    );
+    let free = lifted(50_000).summary;
+    assert!(free.completed && free.reached_goal, "{:?}", free.stopped);
+}

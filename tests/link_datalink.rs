@@ -30,7 +30,9 @@ fn fly_then_go_silent(action: f32) -> (Gcs, u32, u32) {
     if action != 0.0 {
         g.set_param("NAV_DLL_ACT", action);
     }
-    g.set_param("COM_DL_LOSS_T", LOSS_T_S);
+    // The takeoff lasts longer than COM_DL_LOSS_T of sim time: keep a long timeout until the
+    // vehicle holds, or the loss fires on reaching HOLD, before the last heartbeat arrives.
+    g.set_param("COM_DL_LOSS_T", 60.0);
     gcs_heartbeat(&mut g);
     g.arm_and_take_off(3.0);
     g.drain();
@@ -38,6 +40,7 @@ fn fly_then_go_silent(action: f32) -> (Gcs, u32, u32) {
         .last_sim_ms()
         .expect("stamped telemetry before the silence");
     gcs_heartbeat(&mut g);
+    g.set_param("COM_DL_LOSS_T", LOSS_T_S);
     let silence_by = g.sync_sim_ms();
     assert!(silence_by >= silence_from, "{silence_by} < {silence_from}");
     (g, silence_from, silence_by)

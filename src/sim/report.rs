@@ -2,7 +2,7 @@
 //! `summary.md` and `summary.json` plus one energy figure per flight.
 
 use std::fs;
-use std::io::BufWriter;
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
@@ -10,6 +10,9 @@ use serde::Serialize;
 use super::fault::ScheduledFault;
 use super::scenario::{Mission, RunSummary, Sample, fill_energy_ratios, fly_with_faults};
 use crate::config::{Config, Setup};
+use crate::log::mcap;
+use crate::log::reader::FlightLog;
+use crate::model::Geometry;
 use crate::plot;
 
 type BoxError = Box<dyn std::error::Error + Send + Sync>;
@@ -47,6 +50,13 @@ pub fn run_and_write(
             let wall = std::time::Instant::now();
             let result = fly_with_faults(config, mission, setup, faults, Some(&mut w))?;
             let wall = wall.elapsed().as_secs_f64();
+            w.flush()
+                .map_err(|e| format!("cannot write {}: {e}", log_path.display()))?;
+            drop(w);
+            // the recording is made from the log just written, so the two agree row for row
+            let log = FlightLog::read(&log_path)?;
+            let geom = Geometry::from_config(&config.vehicle);
+            mcap::write_flight_log(&log, &geom, &dir.join("flight.mcap"))?;
             let fig = dir.join("flight.png");
             plot::flight_figure(
                 &fig,

@@ -114,12 +114,12 @@ impl From<foxglove::FoxgloveError> for RecordingError {
     }
 }
 
-/// An open recording. Each has its own Foxglove context, so runs in parallel threads do not
-/// share channels.
-pub struct McapRecorder {
-    /// Kept alive: channels reach the writer through it.
-    _context: Arc<Context>,
-    writer: McapWriterHandle<BufWriter<File>>,
+/// The flight's Foxglove channels on one context: whatever sinks the context has (an MCAP file,
+/// a live WebSocket server) receive what [`FlightChannels::publish`] logs. Each owner makes its
+/// own context, so runs in parallel threads do not share channels.
+pub struct FlightChannels {
+    /// Kept alive: channels reach the sinks through it.
+    context: Arc<Context>,
     tf: Channel<FrameTransforms>,
     scene: Channel<SceneUpdate>,
     rotors: Arc<RawChannel>,
@@ -153,18 +153,42 @@ fn json_channel(
         .build_raw()?)
 }
 
+/// An open recording.
+pub struct McapRecorder {
+    channels: FlightChannels,
+    writer: McapWriterHandle<BufWriter<File>>,
+}
+
 impl McapRecorder {
     /// Creates `path` (overwriting it) for a vehicle of geometry `geom`.
     pub fn create(path: &Path, geom: &Geometry) -> Result<McapRecorder, RecordingError> {
-        let ctx = Context::new();
         let file = File::create(path)
             .map_err(|e| RecordingError(format!("cannot create {}: {e}", path.display())))?;
+        let channels = FlightChannels::new(geom)?;
         let writer = McapWriter::new()
-            .context(&ctx)
+            .context(channels.context())
             .create(BufWriter::new(file))?;
-        Ok(McapRecorder {
-            _context: ctx.clone(),
-            writer,
+        Ok(McapRecorder { channels, writer })
+    }
+
+    /// Writes one sample (call at the log rate; the scene is thinned to [`SCENE_RATE_HZ`]).
+    pub fn record(&mut self, s: &McapSample) {
+        self.channels.publish(s);
+    }
+
+    /// Flushes and closes the file.
+    pub fn close(self) -> Result<(), RecordingError> {
+        self.writer.close()?;
+        Ok(())
+    }
+}
+
+impl FlightChannels {
+    /// The channels on a new context of their own.
+    pub fn new(geom: &Geometry) -> Result<FlightChannels, RecordingError> {
+        let ctx = Context::new();
+        Ok(FlightChannels {
+            context: ctx.clone(),
             tf: ctx.channel_builder("/tf").build(),
             scene: ctx.channel_builder("/scene").build(),
             rotors: json_channel(&ctx, "/rotors", "tiltsim.Rotors", ROTORS_SCHEMA)?,
@@ -175,8 +199,13 @@ impl McapRecorder {
         })
     }
 
-    /// Writes one sample (call at the log rate; the scene is thinned to [`SCENE_RATE_HZ`]).
-    pub fn record(&mut self, s: &McapSample) {
+    /// The context to attach sinks to.
+    pub fn context(&self) -> &Arc<Context> {
+        &self.context
+    }
+
+    /// Logs one sample to every sink (the scene thinned to [`SCENE_RATE_HZ`]).
+    pub fn publish(&mut self, s: &McapSample) {
         let nanos = (s.t_s.max(0.0) * 1e9).round() as u64;
         let at = PartialMetadata {
             log_time: Some(nanos),
@@ -211,12 +240,6 @@ impl McapRecorder {
             self.scene
                 .log_with_meta(&self.scene_update(s, &thrust, stamp), at);
         }
-    }
-
-    /// Flushes and closes the file.
-    pub fn close(self) -> Result<(), RecordingError> {
-        self.writer.close()?;
-        Ok(())
     }
 
     /// Rotor i's frame in B: at its hub, z along its tilted axis a_i (Rz(arm) Rx(alpha_i) e_z).

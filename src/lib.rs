@@ -35,10 +35,12 @@
 //!
 //! ## Data flow
 //! `config` -> `model` (pure equations) -> `physics` (truth) and `control` (the thesis controller,
-//! which sees only `msg::StateEstimate`) -> `sim` (lockstep loop, telemetry) -> `log`, `plot`.
-//! `autopilot` (modes, missions, offboard; sans-IO) drives a `SimVehicle`; `link` speaks MAVLink
-//! over UDP; `frames` holds the one NED/FRD <-> W/B conversion, used by `link::convert` and
-//! the PX4 ULog reader `log::ulog`.
+//! which sees only `msg::StateEstimate`) -> `vehicle` (the two in lockstep) -> `autopilot`
+//! (modes, missions, offboard, failsafes; sans-IO) -> `sim` (composition) -> `link` (MAVLink over
+//! UDP) -> `bench`. Plain data that crosses stages lives in `msg`; `log` and `plot` read it.
+//! `frames` holds the one NED/FRD <-> W/B conversion, used by `link::convert` and the PX4 ULog
+//! reader `log::ulog`. Every import points down a layer (docs/architecture.md, checked by
+//! `tests/layers.rs`).
 
 pub mod autopilot;
 pub mod bench;
@@ -54,4 +56,5 @@ pub mod physics;
 pub mod plot;
 pub mod sim;
 pub mod time;
+pub mod vehicle;
 pub mod world;

@@ -10,7 +10,7 @@ use plotters::prelude::*;
 use plotters::style::FontStyle;
 
 use crate::config::Setup;
-use crate::sim::scenario::Sample;
+use crate::msg::Sample;
 
 #[derive(Debug, thiserror::Error)]
 #[error("cannot draw {file}: {message}")]

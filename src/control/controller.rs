@@ -9,32 +9,15 @@ use crate::model::allocation::{
 use crate::model::cost::{CostParams, total_cost};
 use crate::model::proximity::{ProximityLaw, omega_rest_near_surface};
 use crate::model::{Geometry, Mat3, N, Rotors, Vec3};
-use crate::msg::{ActuatorCommand, ActuatorHealth, Reference, StateEstimate};
+use crate::msg::{
+    ActuatorCommand, ActuatorHealth, ControllerDiagnostics, Reference, StateEstimate,
+};
 use crate::world::World;
 
 use super::feedback::{
     ErrorGains, angular_jerk_reference, null_space_gradient, position_jerk_reference,
 };
 use super::model_terms::ModelTerms;
-
-/// What the controller computed in its last step, for logs, telemetry and tests.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ControllerDiagnostics {
-    /// Omega_rest used by the cost for each rotor, (rad/s)^2.
-    pub omega_rest: Rotors,
-    /// The controller's own model of lambda_i (1 when it ignores the proximity effect).
-    pub lambda_model: Rotors,
-    /// H(Omega).
-    pub cost: f64,
-    /// Position error p_d - p, m.
-    pub position_error: Vec3,
-    /// Attitude error e_R of eq. 4.12.
-    pub attitude_error: Vec3,
-    /// False when A lost rank even with damping; the command then only spins the rotors up.
-    pub allocation_ok: bool,
-    /// The jerk reference [p_dddot_r; omega_ddot_r].
-    pub jerk_reference: Vec6,
-}
 
 /// The thesis controller with its own copy of the nominal model and of the world map.
 #[derive(Clone, Debug)]

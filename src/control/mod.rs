@@ -7,5 +7,6 @@ pub mod feedback;
 pub mod model_terms;
 pub mod trajectory;
 
-pub use controller::{Controller, ControllerDiagnostics, attitude_error};
+pub use crate::msg::ControllerDiagnostics;
+pub use controller::{Controller, attitude_error};
 pub use trajectory::{Pose, Segment, Trajectory};

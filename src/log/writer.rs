@@ -4,7 +4,7 @@
 use std::io::{self, Write};
 
 use crate::model::N;
-use crate::sim::Telemetry;
+use crate::msg::Telemetry;
 
 /// A flight-log writer over any `Write`.
 pub struct FlightLogWriter<W: Write> {

@@ -2,23 +2,12 @@
 //! Written on the command line as `rotor3@t=20s`, `tilt2@t=5s` (stuck where it is) or
 //! `tilt2=10deg@t=5s` (stuck at 10 degrees); rotors are numbered from 1 as in the thesis.
 
-use std::fmt;
 use std::str::FromStr;
 
 use crate::model::N;
 use crate::time::SimTime;
 
-/// One actuator fault. Rotor indices are 0-based here.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Fault {
-    /// The motor stops: its speed decays at the motor's limit and stays at zero.
-    RotorFailure { rotor: usize },
-    /// The tilt servo stops moving, at `angle_rad` or, if `None`, where it is.
-    TiltStuck {
-        rotor: usize,
-        angle_rad: Option<f64>,
-    },
-}
+pub use crate::msg::Fault;
 
 /// A fault and the sim time at which it strikes.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -94,22 +83,6 @@ impl FromStr for ScheduledFault {
             at: SimTime::from_secs_f64(seconds),
             fault,
         })
-    }
-}
-
-impl fmt::Display for Fault {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Fault::RotorFailure { rotor } => write!(f, "rotor {} failed", rotor + 1),
-            Fault::TiltStuck {
-                rotor,
-                angle_rad: Some(a),
-            } => write!(f, "tilt {} stuck at {:.1} deg", rotor + 1, a.to_degrees()),
-            Fault::TiltStuck {
-                rotor,
-                angle_rad: None,
-            } => write!(f, "tilt {} stuck", rotor + 1),
-        }
     }
 }
 

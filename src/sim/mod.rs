@@ -6,8 +6,5 @@ pub mod fault;
 pub mod report;
 pub mod scenario;
 pub mod sweep;
-mod telemetry;
-mod vehicle;
-
-pub use telemetry::Telemetry;
-pub use vehicle::{Phase, SimError, SimVehicle};
+pub use crate::msg::{Phase, Telemetry};
+pub use crate::vehicle::{SimError, SimVehicle};

@@ -148,20 +148,7 @@ impl Mission {
     }
 }
 
-/// One log-rate sample kept in memory for plots.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Sample {
-    pub t: f64,
-    pub p: Vec3,
-    /// ZYX Euler angles (roll, pitch, yaw), rad.
-    pub euler: Vec3,
-    /// Omega_i = w_i^2, (rad/s)^2 (as in the thesis figures).
-    pub omega_sq: [f64; N],
-    pub alpha: [f64; N],
-    pub energy_j: f64,
-    /// At least one rotor is within a surface's influence.
-    pub over_surface: bool,
-}
+pub use crate::msg::Sample;
 
 /// The measurements of one run (one row of `summary.json`).
 #[derive(Clone, Debug, PartialEq, Serialize)]

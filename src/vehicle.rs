@@ -1,14 +1,14 @@
 //! One simulated vehicle: plant + controller + trajectory + energy meter, stepped in lockstep.
+//! The only place that owns both the plant and the controller; [`crate::sim`] composes it with
+//! the autopilot, the fault schedule and the log.
 
 use nalgebra::UnitQuaternion;
 
-use super::Telemetry;
-use super::fault::Fault;
 use crate::config::Config;
 use crate::control::{Controller, Pose, Trajectory};
 use crate::model::energy::{EnergyMeter, total_power};
 use crate::model::{N, Vec3};
-use crate::msg::{ActuatorCommand, Reference};
+use crate::msg::{ActuatorCommand, Fault, Phase, Reference, Telemetry};
 use crate::physics::{Plant, PlantState};
 use crate::time::SimTime;
 use crate::world::World;
@@ -19,21 +19,6 @@ const SPOOL_TIME_S: f64 = 0.15;
 const IDLE_FRACTION: f64 = 0.3;
 /// Time on the ground with a reference that does not climb before the controller lets go, s.
 const SETTLE_ON_GROUND_S: f64 = 1.0;
-
-/// What the vehicle is doing with its rotors.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Phase {
-    /// Rotors stopped or spinning down.
-    Disarmed,
-    /// Armed on the ground at idle, waiting for a reference that climbs.
-    Idle,
-    /// Spinning up open-loop towards hover speed before the controller engages.
-    SpoolUp,
-    /// The thesis controller flies the vehicle.
-    Flying,
-    /// Stopped because the state became non-finite (a numerical fault).
-    Fault,
-}
 
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {

@@ -217,6 +217,16 @@ impl SimVehicle {
             / (g.mass_kg * g.gravity)
     }
 
+    /// Rotor energy since the start (5.13), J.
+    pub fn energy_j(&self) -> f64 {
+        self.energy.total_j
+    }
+
+    /// Total rotor power now (5.12), W.
+    pub fn power_w(&self) -> f64 {
+        total_power(self.plant.geom.c_tau, &self.plant.state.omega_sq)
+    }
+
     /// The current pose of the vehicle (truth).
     pub fn pose(&self) -> Pose {
         let s = &self.plant.state;
@@ -376,8 +386,8 @@ impl SimVehicle {
             rotor_height_m: env.height,
             rotor_surface,
             distance_below_m: self.plant.world.distance_below(&s.p_w),
-            power_w: total_power(self.plant.geom.c_tau, &s.omega_sq),
-            energy_j: self.energy.total_j,
+            power_w: self.power_w(),
+            energy_j: self.energy_j(),
             energy_per_rotor_j: std::array::from_fn(|i| self.energy.per_rotor_j[i]),
             reference: self.reference,
             controller: self.controller.last,

@@ -16,7 +16,7 @@ use std::sync::OnceLock;
 use libfuzzer_sys::fuzz_target;
 use mavlink::MavHeader;
 use tiltsim::config::Config;
-use tiltsim::link::{MavVehicle, codec};
+use tiltsim::link::{MavVehicle, Piloted, codec};
 use tiltsim::sim::SimVehicle;
 
 /// Caps the sim time one input may cost (ticks), so slow inputs do not stall the run.
@@ -32,10 +32,9 @@ fn config() -> &'static Config {
     C.get_or_init(|| tiltsim::config::default_config().expect("the embedded config parses"))
 }
 
-fn step(m: &mut MavVehicle, v: &mut SimVehicle) {
-    m.before_step(v);
-    v.step();
-    m.after_step(v);
+fn step(m: &mut MavVehicle, v: &mut Piloted<std::io::Sink>) {
+    // No flight log: the step cannot fail.
+    let _ = m.tick(v);
     for o in m.take_outgoing() {
         // Undecodable is allowed: an ACK echoes command ids the dialect has no name for.
         let d = codec::decode_datagram(&o.bytes);
@@ -49,10 +48,11 @@ fn step(m: &mut MavVehicle, v: &mut SimVehicle) {
 
 fuzz_target!(|data: &[u8]| {
     let c = config();
-    let Ok(mut v) = SimVehicle::on_ground(c, 0.0, 0.0, 0.0) else {
+    let Ok(v) = SimVehicle::on_ground(c, 0.0, 0.0, 0.0) else {
         return;
     };
-    let mut m = MavVehicle::new(c, &v, 0);
+    let mut m = MavVehicle::new(c, 0);
+    let mut v = m.runner(c, v);
     let links = c.link.endpoints.len().max(1);
     let ids = MavVehicle::HANDLED_MESSAGE_IDS;
     let (mut rest, mut ticks) = (data, 0usize);

@@ -1,12 +1,15 @@
 //! The flight logic between a ground station and [`SimVehicle`]: PX4-like modes, arming,
 //! takeoff, landing, RTL, missions and offboard setpoints.
 //!
-//! Sans-IO and driven by sim time: requests come in as method calls (thesis frames, SI units),
-//! [`Autopilot::update`] runs once per physics tick before [`SimVehicle::step`] and hands the
-//! vehicle its C^3 reference, and what happened comes out as [`Event`]s. It knows nothing about
-//! MAVLink.
+//! Sans-IO and driven by sim time: requests come in as [`VehicleCommand`]s (thesis frames, SI
+//! units), [`Autopilot::check_failsafes`] and [`Autopilot::update`] run once per physics tick
+//! before [`SimVehicle::step`] and hand the vehicle its C^3 reference, and what happened comes
+//! out as [`Event`]s. Every flight decision is made here ([`failsafe`] holds the failsafes); it
+//! knows nothing about MAVLink.
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 
+pub mod command;
+pub mod failsafe;
 pub mod guidance;
 pub mod mission;
 
@@ -19,6 +22,8 @@ use crate::msg::{Phase, Telemetry};
 use crate::time::SimTime;
 use crate::vehicle::SimVehicle;
 use crate::world::World;
+pub use command::{Settings, VehicleCommand};
+pub use failsafe::{DataLinkAction, Failsafe, FailsafeParams};
 use guidance::{Guidance, Leg, MoveLimits, SmoothLimits, SmoothTarget};
 pub use mission::{Action, ItemPhase, MissionState};
 
@@ -88,6 +93,8 @@ pub enum Event {
         warning: bool,
         text: String,
     },
+    /// A fault or failsafe the pilot must hear about at once (STATUSTEXT CRITICAL).
+    Critical(String),
 }
 
 /// Tunables, set from the parameter table (PX4 names in brackets).
@@ -121,6 +128,8 @@ pub struct AutopilotParams {
     pub offboard_loss_s: f64,
     /// Offboard smoothing bandwidth, rad/s [TS_OFF_W].
     pub offboard_bandwidth_rad_s: f64,
+    /// Battery and data-link failsafes.
+    pub failsafe: FailsafeParams,
 }
 
 impl Default for AutopilotParams {
@@ -140,6 +149,7 @@ impl Default for AutopilotParams {
             disarm_preflight_s: 10.0,
             offboard_loss_s: 1.0,
             offboard_bandwidth_rad_s: 3.0,
+            failsafe: FailsafeParams::default(),
         }
     }
 }
@@ -200,6 +210,7 @@ pub struct Autopilot {
     armed_at: Option<f64>,
     flown_since_arming: bool,
     landed_since: Option<f64>,
+    failsafe: Failsafe,
     events: Vec<Event>,
     last_t: f64,
 }
@@ -250,6 +261,7 @@ impl Autopilot {
             armed_at: None,
             flown_since_arming: false,
             landed_since: None,
+            failsafe: Failsafe::default(),
             events: Vec::new(),
             last_t: 0.0,
         }

@@ -12,7 +12,7 @@ use crate::config::Config;
 use crate::control::{Pose, Trajectory};
 use crate::log::FlightLogWriter;
 use crate::model::Vec3;
-use crate::sim::SimVehicle;
+use crate::sim::{Runner, Scripted, SimVehicle};
 
 #[derive(Clone, Debug, Serialize)]
 pub struct BenchReport {
@@ -30,35 +30,33 @@ pub struct BenchReport {
     pub simulated_seconds: f64,
 }
 
-/// A vehicle flying a 4 m move over the default world's table, so the proximity code is exercised.
-fn bench_vehicle(config: &Config, offset: f64) -> Result<SimVehicle, crate::sim::SimError> {
+type BenchRunner = Runner<Scripted, Vec<u8>>;
+
+/// A vehicle flying a 4 m move over the default world's table, so the proximity code is
+/// exercised, logging to memory.
+fn bench_vehicle(
+    config: &Config,
+    offset: f64,
+) -> Result<BenchRunner, Box<dyn std::error::Error + Send + Sync>> {
     let start = Pose::level(Vec3::new(0.5 + offset * 1e-3, 0.0, 1.0), 0.0);
     let mut v = SimVehicle::hovering(config, start)?;
     let goal = Pose::level(Vec3::new(4.0, 0.0, 0.95), 0.0);
     v.set_trajectory(Trajectory::through(0.5, start, &[(goal, 4.0)]))?;
-    Ok(v)
+    let log = FlightLogWriter::new(Vec::with_capacity(1 << 20), &[])?;
+    Ok(Runner::new(v).with_log(Some(log)))
 }
 
 /// Steps `vehicles` for `seconds` of sim time, logging each at the log rate; returns wall seconds.
-fn run(vehicles: &mut [SimVehicle], config: &Config, seconds: f64) -> std::io::Result<f64> {
+fn run(vehicles: &mut [BenchRunner], config: &Config, seconds: f64) -> std::io::Result<f64> {
     let steps = (seconds * config.sim.physics_rate_hz as f64) as u64;
-    let log_every = config.sim.physics_rate_hz / config.sim.log_rate_hz;
-    let mut logs: Vec<FlightLogWriter<Vec<u8>>> = Vec::new();
-    for _ in 0..vehicles.len() {
-        logs.push(FlightLogWriter::new(Vec::with_capacity(1 << 20), &[])?);
-    }
     let start = Instant::now();
-    for k in 0..steps {
-        for (v, log) in vehicles.iter_mut().zip(logs.iter_mut()) {
-            v.step();
-            if k % log_every == 0 {
-                let (w, a) = v.commanded_actuators();
-                log.write_row(&v.telemetry(), &w, &a)?;
-            }
+    for _ in 0..steps {
+        for v in vehicles.iter_mut() {
+            v.step()?;
         }
     }
     let wall = start.elapsed().as_secs_f64();
-    std::hint::black_box(&logs);
+    std::hint::black_box(&vehicles);
     Ok(wall)
 }
 

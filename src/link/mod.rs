@@ -3,18 +3,19 @@
 //!
 //! * [`convert`]: the only place that knows NED, FRD and MAVLink's scaled units.
 //! * Sans-IO protocol logic, driven by sim time: [`params`], [`mission_proto`], [`commands`],
-//!   [`streams`], composed per vehicle in [`vehicle::MavVehicle`].
+//!   [`streams`], [`ftp`], composed per vehicle in [`vehicle::MavVehicle`], which turns frames
+//!   into [`crate::autopilot::VehicleCommand`]s for the [`crate::sim::Runner`] and its events
+//!   and telemetry back into frames.
 //! * IO: [`transport`] (one UDP socket per link, tokio) and [`sitl`] (threads, pacing, logs).
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 // Real clients still send SET_MODE, PING, MISSION_SET_CURRENT and the *_INT frame names that
 // common.xml marks deprecated; this vehicle has to speak them.
 #![allow(deprecated)]
 
-pub mod battery;
-pub mod battery_failsafe;
 pub mod codec;
 pub mod commands;
 pub mod convert;
+pub mod ftp;
 pub mod identity;
 pub mod mission_file;
 pub mod mission_items;
@@ -31,4 +32,4 @@ pub mod transport;
 pub mod vehicle;
 
 pub use sitl::{RunStats, Sitl, SitlError, SitlOptions, SwarmStats};
-pub use vehicle::{MavVehicle, Outgoing};
+pub use vehicle::{MavVehicle, Outgoing, Piloted};

@@ -7,8 +7,9 @@
 
 use mavlink::dialects::common::*;
 
-use crate::autopilot::AutopilotParams;
+use crate::autopilot::{AutopilotParams, DataLinkAction, FailsafeParams, Settings};
 use crate::config::ControllerConfig;
+use crate::config::link::BatteryConfig;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Kind {
@@ -435,6 +436,37 @@ impl Params {
             disarm_preflight_s: self.get("COM_DISARM_PRFLT"),
             offboard_loss_s: self.get("COM_OF_LOSS_T"),
             offboard_bandwidth_rad_s: self.get("TS_OFF_W"),
+            failsafe: FailsafeParams {
+                battery_low: self.get("BAT_LOW_THR"),
+                battery_critical: self.get("BAT_CRIT_THR"),
+                battery_act: self.get("COM_LOW_BAT_ACT") != 0.0,
+                data_link_loss_s: self.get("COM_DL_LOSS_T"),
+                data_link_action: DataLinkAction::from_param(self.get("NAV_DLL_ACT")),
+            },
+        }
+    }
+
+    /// The battery pack of BAT1_* over `base` (its efficiency stays); the empty voltage is kept
+    /// below the charged one.
+    pub fn battery(&self, base: &BatteryConfig) -> BatteryConfig {
+        BatteryConfig {
+            cells: self.get("BAT1_N_CELLS").max(1.0) as u64,
+            capacity_mah: self.get("BAT1_CAPACITY"),
+            cell_v_charged: self.get("BAT1_V_CHARGED"),
+            cell_v_empty: self
+                .get("BAT1_V_EMPTY")
+                .min(self.get("BAT1_V_CHARGED") - 0.01),
+            internal_resistance_ohm: self.get("BAT1_R_INTERNAL"),
+            efficiency: base.efficiency,
+        }
+    }
+
+    /// Everything the table sets, typed, over the configuration it does not cover.
+    pub fn settings(&self, controller: &ControllerConfig, battery: &BatteryConfig) -> Settings {
+        Settings {
+            autopilot: self.autopilot(),
+            gains: self.controller(controller),
+            battery: self.battery(battery),
         }
     }
 
@@ -658,6 +690,16 @@ mod tests {
                 &mut changed
             ),
             ParamReply::None
+        );
+    }
+
+    /// The autopilot's own defaults are the table's (until the table is the one source).
+    #[test]
+    fn the_table_defaults_are_the_autopilot_defaults() {
+        let c = crate::config::default_config().unwrap();
+        assert_eq!(
+            Params::new(&c.controller, 1).autopilot(),
+            AutopilotParams::default()
         );
     }
 }

@@ -1,9 +1,9 @@
 //! The SITL run: one vehicle or a swarm, each with its own MAVLink links, real-time pacing
 //! (`speed` x real time; the sim is the time master), flight log and tlog.
 //!
-//! Sim threads (one per core at most) each own some vehicles ([`SimVehicle`] + [`MavVehicle`]);
-//! each physics tick a vehicle drains the datagrams that arrived for it, runs the autopilot,
-//! steps the physics and queues the frames due. One transport thread ([`super::transport`])
+//! Sim threads (one per core at most) each own some vehicles (a [`crate::sim::Runner`] +
+//! [`MavVehicle`]); each physics tick a vehicle drains the datagrams that arrived for it (they
+//! become commands for the autopilot), steps the runner and queues the frames due. One transport thread ([`super::transport`])
 //! moves the bytes of every link. No thread waits for another.
 
 use std::fs::File;
@@ -22,7 +22,7 @@ use super::mission_file;
 use super::signing::{self, Signing};
 use super::tlog::{TlogWriter, unix_now_us};
 use super::transport::{self, Datagram, LinkIo, TransportStats};
-use super::vehicle::{BadInput, MavVehicle};
+use super::vehicle::{BadInput, MavVehicle, Piloted};
 use crate::config::Config;
 use crate::log::FlightLogWriter;
 use crate::sim::SimVehicle;
@@ -379,8 +379,9 @@ fn start_vehicle(
     let (flight_log, tlog) = open_logs(config, out_dir)?;
 
     let (x, y) = (lc.start_xy_m[0], lc.start_xy_m[1]);
-    let mut vehicle = SimVehicle::on_ground(config, x, y, lc.start_yaw_deg.to_radians())?;
-    let mut mav = MavVehicle::new(config, &vehicle, unix_now_us());
+    let vehicle = SimVehicle::on_ground(config, x, y, lc.start_yaw_deg.to_radians())?;
+    let mut mav = MavVehicle::new(config, unix_now_us());
+    let mut runner = mav.runner(config, vehicle).with_log(flight_log);
     if signing.is_enabled() {
         tracing::info!(
             "MAVLink 2 signing on: unsigned frames refused except {:?}",
@@ -388,11 +389,11 @@ fn start_vehicle(
         );
     }
     mav.set_signing(signing);
-    mav.schedule_faults(&opts.faults);
+    runner.schedule_faults(&opts.faults);
     if let Some(path) = &opts.mission {
         let items = mission_file::load(path).map_err(SitlError::Mission)?;
         let n = items.len();
-        mav.load_mission(items, &mut vehicle)
+        mav.load_mission(items, &mut runner)
             .map_err(|e| SitlError::Mission(format!("{}: {e}", path.display())))?;
         tracing::info!(items = n, file = %path.display(), "mission loaded");
     }
@@ -413,15 +414,12 @@ fn start_vehicle(
             stats: stats.clone(),
         });
     }
-    let log_every = 1_000_000_000 / config.sim.log_rate_hz.max(1);
     let lp = VehicleLoop {
-        vehicle,
+        runner,
         mav,
         inbound,
         senders,
-        flight_log,
         dropped_out: 0,
-        log_every,
     };
     Ok((lp, io, local_addrs))
 }
@@ -476,16 +474,14 @@ fn open_logs(
     Ok((flight, tlog))
 }
 
-/// One vehicle in a sim thread: its sim, its MAVLink side, its queues and its flight log.
+/// One vehicle in a sim thread: its runner (vehicle, autopilot, faults, battery, flight log),
+/// its MAVLink side and its queues.
 struct VehicleLoop {
-    vehicle: SimVehicle,
+    runner: Piloted<BufWriter<File>>,
     mav: MavVehicle,
     inbound: Receiver<Datagram>,
     senders: Vec<mpsc::Sender<Vec<u8>>>,
-    flight_log: Option<FlightLog>,
     dropped_out: u64,
-    /// Flight log row interval, ns of sim time.
-    log_every: u64,
 }
 
 impl VehicleLoop {
@@ -494,11 +490,11 @@ impl VehicleLoop {
             let Ok((link, bytes)) = self.inbound.try_recv() else {
                 break;
             };
-            self.mav.receive(link, &bytes, &mut self.vehicle);
+            self.mav.receive(link, &bytes, &mut self.runner);
         }
-        self.mav.before_step(&mut self.vehicle);
-        self.vehicle.step();
-        self.mav.after_step(&self.vehicle);
+        if let Err(e) = self.mav.tick(&mut self.runner) {
+            tracing::warn!(error = %e, "flight log write failed; logging stops");
+        }
         for o in self.mav.take_outgoing() {
             if let Some(tx) = self.senders.get(o.link)
                 && tx.try_send(o.bytes).is_err()
@@ -506,41 +502,21 @@ impl VehicleLoop {
                 self.dropped_out += 1;
             }
         }
-        self.log_row();
-    }
-
-    fn log_row(&mut self) {
-        let Some(log) = &mut self.flight_log else {
-            return;
-        };
-        let ns = self.vehicle.time().0;
-        if !ns.is_multiple_of(self.log_every) {
-            return;
-        }
-        let (omega_cmd, alpha_cmd) = self.vehicle.commanded_actuators();
-        if let Err(e) = log.write_row(&self.vehicle.telemetry(), &omega_cmd, &alpha_cmd) {
-            tracing::warn!(error = %e, "flight log write failed; logging stops");
-            self.flight_log = None;
-        } else if ns.is_multiple_of(1_000_000_000) {
-            let _ = log.flush();
-        }
     }
 
     /// Steps until sim time reaches `until`.
     fn advance(&mut self, until: SimTime) {
-        while self.vehicle.time() < until {
+        while self.runner.time() < until {
             self.tick();
         }
     }
 
     /// Flushes the log, closes the links (which ends their transport tasks) and reports.
     fn finish(&mut self, wall_s: f64, busy_fraction: f64, max_lag_s: f64) -> RunStats {
-        if let Some(log) = &mut self.flight_log {
-            let _ = log.flush();
-        }
+        let _ = self.runner.flush();
         self.senders.clear();
         RunStats {
-            sim_time_s: self.vehicle.time().as_secs_f64(),
+            sim_time_s: self.runner.time().as_secs_f64(),
             wall_time_s: wall_s,
             busy_fraction,
             max_lag_s,
@@ -574,18 +550,18 @@ fn run_sim_thread(
         }
         let behind = group
             .iter()
-            .map(|(_, l)| l.vehicle.time())
+            .map(|(_, l)| l.runner.time())
             .min()
             .unwrap_or(target);
         if wall > LAG_WARMUP_S && target > behind {
             max_lag = max_lag.max(SimTime(target.0 - behind.0));
         }
         for (_, l) in &mut group {
-            let batch_end = SimTime(l.vehicle.time().0 + MAX_BATCH_NS);
+            let batch_end = SimTime(l.runner.time().0 + MAX_BATCH_NS);
             l.advance(target.min(batch_end));
         }
         busy += work.elapsed();
-        let behind = group.iter().map(|(_, l)| l.vehicle.time()).min();
+        let behind = group.iter().map(|(_, l)| l.runner.time()).min();
         if end.is_some_and(|e| behind.is_none_or(|b| b >= e)) {
             break;
         }

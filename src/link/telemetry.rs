@@ -3,12 +3,12 @@
 
 use mavlink::dialects::common::*;
 
-use super::battery::Battery;
 use super::convert::{self, GeoFrame};
 use super::identity;
 use crate::autopilot::{FlightMode, MissionState};
 use crate::control::Pose;
 use crate::model::N;
+use crate::physics::battery::Battery;
 use crate::sim::Telemetry;
 use crate::time::SimTime;
 

@@ -2,6 +2,7 @@
 //! states, with the proximity effect computed per rotor from its own surface, tilt and coverage.
 //! The controller never sees this module's state, only a [`crate::msg::StateEstimate`].
 
+pub mod battery;
 mod contact;
 mod dynamics;
 mod plant;

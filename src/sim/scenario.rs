@@ -6,8 +6,8 @@ use std::path::Path;
 use serde::Serialize;
 use toml::Table;
 
-use super::SimVehicle;
 use super::fault::ScheduledFault;
+use super::{Phase, Runner, SimVehicle, Telemetry};
 use crate::config::reader::{Origins, Section};
 use crate::config::{Config, ConfigError, Setup, WorldConfig, read_world};
 use crate::control::Pose;
@@ -201,6 +201,107 @@ pub fn fly(
     fly_with_faults(config, mission, setup, &[], log)
 }
 
+/// What a run measures at the log rate, for its [`RunSummary`].
+#[derive(Clone, Debug, PartialEq)]
+struct Metrics {
+    /// Sum of the squared position errors, m^2, over `samples` samples.
+    sum_sq_position_error: f64,
+    samples: usize,
+    max_position_error_m: f64,
+    max_attitude_error_rad: f64,
+    min_omega_sq: f64,
+    max_abs_alpha_rad: f64,
+    time_over_surface_s: f64,
+}
+
+impl Metrics {
+    fn new() -> Metrics {
+        Metrics {
+            sum_sq_position_error: 0.0,
+            samples: 0,
+            max_position_error_m: 0.0,
+            max_attitude_error_rad: 0.0,
+            min_omega_sq: f64::INFINITY,
+            max_abs_alpha_rad: 0.0,
+            time_over_surface_s: 0.0,
+        }
+    }
+
+    /// Adds one log-rate sample (`dt_log` s apart) and returns it for the plots.
+    fn add(&mut self, tel: &Telemetry, dt_log: f64) -> Sample {
+        let e = (tel.reference.p - tel.p_w).norm();
+        let r = *tel.q_wb.to_rotation_matrix().matrix();
+        self.sum_sq_position_error += e * e;
+        self.max_position_error_m = self.max_position_error_m.max(e);
+        self.max_attitude_error_rad = self
+            .max_attitude_error_rad
+            .max(rotation_angle(&r, &tel.reference.r));
+        self.samples += 1;
+        let omega_sq = tel.rotor_speed_rad_s.map(|w| w * w);
+        self.min_omega_sq = omega_sq.iter().copied().fold(self.min_omega_sq, f64::min);
+        self.max_abs_alpha_rad = tel
+            .alpha
+            .iter()
+            .map(|a| a.abs())
+            .fold(self.max_abs_alpha_rad, f64::max);
+        let over_surface = tel.rotor_surface.iter().any(Option::is_some);
+        if over_surface {
+            self.time_over_surface_s += dt_log;
+        }
+        let (roll, pitch, yaw) = tel.q_wb.euler_angles();
+        Sample {
+            t: tel.time.as_secs_f64(),
+            p: tel.p_w,
+            euler: Vec3::new(roll, pitch, yaw),
+            omega_sq,
+            alpha: tel.alpha,
+            energy_j: tel.energy_j,
+            over_surface,
+        }
+    }
+
+    fn rms_position_error_m(&self) -> f64 {
+        (self.sum_sq_position_error / self.samples.max(1) as f64).sqrt()
+    }
+}
+
+/// The configuration of `mission` flown in `setup`: its world replaces the configured one.
+fn mission_config(config: &Config, mission: &Mission, setup: Setup) -> Config {
+    let mut config = config.clone();
+    config.controller.setup = setup;
+    if let Some(w) = &mission.world {
+        config.world = w.clone();
+    }
+    config
+}
+
+fn flight_log<'a>(
+    out: &'a mut dyn Write,
+    config: &Config,
+    mission: &Mission,
+    setup: Setup,
+) -> std::io::Result<FlightLogWriter<&'a mut dyn Write>> {
+    FlightLogWriter::new(
+        out,
+        &[
+            (
+                "source",
+                format!(
+                    "tiltsim {} scenario {}/{}",
+                    env!("CARGO_PKG_VERSION"),
+                    mission.name,
+                    setup
+                ),
+            ),
+            (
+                "vehicle",
+                "config/vehicle.toml (embedded defaults unless overridden)".to_string(),
+            ),
+            ("seed", config.sim.seed.to_string()),
+        ],
+    )
+}
+
 /// [`fly`] with actuator faults injected at their times.
 pub fn fly_with_faults(
     config: &Config,
@@ -209,119 +310,60 @@ pub fn fly_with_faults(
     faults: &[ScheduledFault],
     log: Option<&mut dyn Write>,
 ) -> Result<RunResult, Box<dyn std::error::Error + Send + Sync>> {
-    let mut pending: Vec<ScheduledFault> = faults.to_vec();
-    pending.sort_by_key(|f| std::cmp::Reverse(f.at));
-    let mut config = config.clone();
-    config.controller.setup = setup;
-    if let Some(w) = &mission.world {
-        config.world = w.clone();
-    }
+    let config = mission_config(config, mission, setup);
     let mut vehicle = SimVehicle::hovering(&config, mission.start)?;
-    let t0 = mission.hover_before_s;
     vehicle.set_trajectory(crate::control::Trajectory::through(
-        t0,
+        mission.hover_before_s,
         mission.start,
         &mission.waypoints,
     ))?;
-    let log_every = config.sim.physics_rate_hz / config.sim.log_rate_hz;
-    let dt_log = 1.0 / config.sim.log_rate_hz as f64;
-    let mut writer = match log {
-        Some(out) => Some(FlightLogWriter::new(
-            out,
-            &[
-                (
-                    "source",
-                    format!(
-                        "tiltsim {} scenario {}/{}",
-                        env!("CARGO_PKG_VERSION"),
-                        mission.name,
-                        setup
-                    ),
-                ),
-                (
-                    "vehicle",
-                    "config/vehicle.toml (embedded defaults unless overridden)".to_string(),
-                ),
-                ("seed", config.sim.seed.to_string()),
-            ],
-        )?),
+    let writer = match log {
+        Some(out) => Some(flight_log(out, &config, mission, setup)?),
         None => None,
     };
+    let mut runner = Runner::new(vehicle).with_log(writer);
+    runner.schedule_faults(faults);
+    let dt_log = 1.0 / config.sim.log_rate_hz as f64;
     let end = SimTime::from_secs_f64(mission.duration_s());
-    let mut samples = Vec::new();
-    let (mut sum_sq, mut max_e, mut max_att, mut n, mut min_w, mut max_alpha, mut over) =
-        (0.0, 0.0f64, 0.0f64, 0usize, f64::INFINITY, 0.0f64, 0.0);
-    let mut tick: u64 = 0;
-    loop {
-        if tick.is_multiple_of(log_every) {
-            let tel = vehicle.telemetry();
-            let e = (tel.reference.p - tel.p_w).norm();
-            let r = *tel.q_wb.to_rotation_matrix().matrix();
-            sum_sq += e * e;
-            max_e = max_e.max(e);
-            max_att = max_att.max(rotation_angle(&r, &tel.reference.r));
-            n += 1;
-            let omega_sq = tel.rotor_speed_rad_s.map(|w| w * w);
-            min_w = omega_sq.iter().copied().fold(min_w, f64::min);
-            max_alpha = tel.alpha.iter().map(|a| a.abs()).fold(max_alpha, f64::max);
-            let over_surface = tel.rotor_surface.iter().any(Option::is_some);
-            if over_surface {
-                over += dt_log;
-            }
-            let (roll, pitch, yaw) = tel.q_wb.euler_angles();
-            samples.push(Sample {
-                t: tel.time.as_secs_f64(),
-                p: tel.p_w,
-                euler: Vec3::new(roll, pitch, yaw),
-                omega_sq,
-                alpha: tel.alpha,
-                energy_j: tel.energy_j,
-                over_surface,
-            });
-            if let Some(w) = writer.as_mut() {
-                let (omega_cmd, alpha_cmd) = vehicle.commanded_actuators();
-                w.write_row(&tel, &omega_cmd, &alpha_cmd)?;
-            }
+    let mut metrics = Metrics::new();
+    let mut samples = vec![metrics.add(&runner.vehicle().telemetry(), dt_log)];
+    runner.record()?;
+    while runner.time() < end && runner.vehicle().phase() != Phase::Fault {
+        runner.step()?;
+        if runner.is_log_tick() {
+            samples.push(metrics.add(&runner.vehicle().telemetry(), dt_log));
         }
-        if vehicle.time() >= end || vehicle.phase() == super::Phase::Fault {
-            break;
-        }
-        while pending.last().is_some_and(|f| f.at <= vehicle.time()) {
-            if let Some(f) = pending.pop() {
-                vehicle.inject_fault(f.fault);
-            }
-        }
-        vehicle.step();
-        tick += 1;
     }
-    if let Some(w) = writer.as_mut() {
-        w.flush()?;
-    }
+    runner.flush()?;
+    let summary = summarize(mission, setup, runner.vehicle(), &metrics);
+    Ok(RunResult { summary, samples })
+}
+
+fn summarize(mission: &Mission, setup: Setup, vehicle: &SimVehicle, m: &Metrics) -> RunSummary {
     let tel = vehicle.telemetry();
     let goal = mission.goal();
-    let completed = vehicle.phase() != super::Phase::Fault;
-    let summary = RunSummary {
+    let completed = vehicle.phase() != Phase::Fault;
+    RunSummary {
         flight: mission.name.clone(),
         setup,
         duration_s: tel.time.as_secs_f64(),
         energy_j: tel.energy_j,
         energy_ratio_to_reference: None,
-        rms_position_error_m: (sum_sq / n.max(1) as f64).sqrt(),
-        max_position_error_m: max_e,
-        max_attitude_error_rad: max_att,
+        rms_position_error_m: m.rms_position_error_m(),
+        max_position_error_m: m.max_position_error_m,
+        max_attitude_error_rad: m.max_attitude_error_rad,
         final_alpha_rad: tel.alpha,
         final_alpha_deg: tel.alpha.map(f64::to_degrees),
         final_mean_omega_sq: tel.rotor_speed_rad_s.iter().map(|w| w * w).sum::<f64>() / N as f64,
-        min_omega_sq: min_w,
-        max_abs_alpha_rad: max_alpha,
-        time_over_surface_s: over,
+        min_omega_sq: m.min_omega_sq,
+        max_abs_alpha_rad: m.max_abs_alpha_rad,
+        time_over_surface_s: m.time_over_surface_s,
         final_position_m: [tel.p_w.x, tel.p_w.y, tel.p_w.z],
         reached_goal: completed
             && (tel.p_w - goal.p).norm() < GOAL_TOLERANCE_M
             && tel.v_w.norm() < GOAL_SPEED_TOLERANCE_M_S,
         completed,
-    };
-    Ok(RunResult { summary, samples })
+    }
 }
 
 /// Fills `energy_ratio_to_reference` for every run whose flight has a reference run.

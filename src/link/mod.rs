@@ -21,8 +21,10 @@ pub mod mission_file;
 pub mod mission_items;
 pub mod mission_proto;
 pub mod offboard;
+pub mod param_table;
 pub mod params;
 pub mod peers;
+pub mod run_stats;
 pub mod signing;
 pub mod sitl;
 pub mod streams;
@@ -31,5 +33,6 @@ pub mod tlog;
 pub mod transport;
 pub mod vehicle;
 
-pub use sitl::{RunStats, Sitl, SitlError, SitlOptions, SwarmStats};
+pub use run_stats::{RunStats, SwarmStats};
+pub use sitl::{Sitl, SitlError, SitlOptions};
 pub use vehicle::{MavVehicle, Outgoing, Piloted};

@@ -9,6 +9,8 @@
 //! The decisions are pure (state + sim time in, an action out); [`Autopilot`] carries them out.
 
 use super::{Autopilot, Event, FlightMode, Refusal};
+use crate::config::params::ParamId::*;
+use crate::config::params::ParamValues;
 use crate::msg::Fault;
 use crate::time::SimTime;
 use crate::vehicle::SimVehicle;
@@ -80,13 +82,21 @@ pub struct FailsafeParams {
 }
 
 impl Default for FailsafeParams {
+    /// The defaults of the parameter table.
     fn default() -> Self {
+        FailsafeParams::from_params(&ParamValues::default())
+    }
+}
+
+impl FailsafeParams {
+    /// The failsafes' part of a parameter table.
+    pub fn from_params(p: &ParamValues) -> FailsafeParams {
         FailsafeParams {
-            battery_low: 0.15,
-            battery_critical: 0.07,
-            battery_act: true,
-            data_link_loss_s: 10.0,
-            data_link_action: DataLinkAction::Off,
+            battery_low: p.get(BAT_LOW_THR),
+            battery_critical: p.get(BAT_CRIT_THR),
+            battery_act: p.get(COM_LOW_BAT_ACT) != 0.0,
+            data_link_loss_s: p.get(COM_DL_LOSS_T),
+            data_link_action: DataLinkAction::from_param(p.get(NAV_DLL_ACT)),
         }
     }
 }

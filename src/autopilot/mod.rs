@@ -16,6 +16,8 @@ pub mod mission;
 use nalgebra::Rotation3;
 
 use crate::config::Config;
+use crate::config::params::ParamId::*;
+use crate::config::params::ParamValues;
 use crate::control::Pose;
 use crate::model::{Mat3, Vec3};
 use crate::msg::{Phase, Telemetry};
@@ -133,23 +135,32 @@ pub struct AutopilotParams {
 }
 
 impl Default for AutopilotParams {
+    /// The defaults of the parameter table.
     fn default() -> Self {
+        AutopilotParams::from_params(&ParamValues::default())
+    }
+}
+
+impl AutopilotParams {
+    /// The autopilot's part of a parameter table.
+    pub fn from_params(p: &ParamValues) -> AutopilotParams {
         AutopilotParams {
-            takeoff_alt_m: 2.5,
-            rtl_return_alt_m: 5.0,
-            cruise_speed_m_s: 2.0,
-            max_speed_m_s: 5.0,
-            climb_speed_m_s: 1.0,
-            descent_speed_m_s: 0.7,
-            land_speed_m_s: 0.5,
-            accel_m_s2: 2.0,
-            yaw_rate_rad_s: 45f64.to_radians(),
-            acceptance_radius_m: 0.5,
-            disarm_land_s: 2.0,
-            disarm_preflight_s: 10.0,
-            offboard_loss_s: 1.0,
-            offboard_bandwidth_rad_s: 3.0,
-            failsafe: FailsafeParams::default(),
+            takeoff_alt_m: p.get(MIS_TAKEOFF_ALT),
+            rtl_return_alt_m: p.get(RTL_RETURN_ALT),
+            cruise_speed_m_s: p.get(MPC_XY_CRUISE),
+            max_speed_m_s: p.get(MPC_XY_VEL_MAX),
+            climb_speed_m_s: p.get(MPC_Z_VEL_MAX_UP),
+            descent_speed_m_s: p.get(MPC_Z_VEL_MAX_DN),
+            land_speed_m_s: p.get(MPC_LAND_SPEED),
+            accel_m_s2: p.get(MPC_ACC_HOR),
+            // deg/s in the table
+            yaw_rate_rad_s: p.get(MPC_YAWRAUTO_MAX).to_radians(),
+            acceptance_radius_m: p.get(NAV_ACC_RAD),
+            disarm_land_s: p.get(COM_DISARM_LAND),
+            disarm_preflight_s: p.get(COM_DISARM_PRFLT),
+            offboard_loss_s: p.get(COM_OF_LOSS_T),
+            offboard_bandwidth_rad_s: p.get(TS_OFF_W),
+            failsafe: FailsafeParams::from_params(p),
         }
     }
 }

@@ -82,7 +82,7 @@ pub struct TiltServoConfig {
 /// Battery voltage sag: commanded rotor speeds are reached only at the nominal voltage; the true
 /// squared speed is Omega_cmd (V / V_nom)^2 with V = V_nom - sag E (E = rotor energy, eq. 5.13).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct BatteryConfig {
+pub struct VoltageSagConfig {
     /// V per J of energy drawn (0 = no sag).
     pub sag_v_per_j: f64,
     /// V_nom, V.
@@ -107,7 +107,7 @@ pub struct EffectsConfig {
     /// First-order lag of the true rotor speeds behind the commanded ones, s (0 = none).
     pub motor_time_constant_s: f64,
     pub tilt_servo: TiltServoConfig,
-    pub battery: BatteryConfig,
+    pub battery: VoltageSagConfig,
     pub imu: ImuConfig,
 }
 
@@ -132,7 +132,7 @@ impl EffectsConfig {
                 backlash_rad: 0.0,
                 bias_rad: 0.0,
             },
-            battery: BatteryConfig {
+            battery: VoltageSagConfig {
                 sag_v_per_j: 0.0,
                 nominal_voltage_v: 14.8,
             },
@@ -175,7 +175,7 @@ pub(crate) fn read_effects(s: &mut Section, rotor_count: usize) -> EffectsConfig
     };
     let battery = {
         let mut b = s.section("battery");
-        let c = BatteryConfig {
+        let c = VoltageSagConfig {
             sag_v_per_j: b.non_negative("sag_v_per_j"),
             nominal_voltage_v: b.positive("nominal_voltage_v"),
         };

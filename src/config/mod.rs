@@ -8,6 +8,7 @@
 pub mod effects;
 pub mod link;
 pub mod model;
+pub mod params;
 pub mod plant;
 pub(crate) mod reader;
 
@@ -18,8 +19,8 @@ use reader::{Origins, Section, overlay};
 use toml::{Table, Value};
 
 pub use effects::{
-    AeroTermsConfig, BatteryConfig, CeilingConfig, EffectsConfig, GroundEffectLaw, ImuConfig,
-    TiltServoConfig,
+    AeroTermsConfig, CeilingConfig, EffectsConfig, GroundEffectLaw, ImuConfig, TiltServoConfig,
+    VoltageSagConfig,
 };
 pub use model::{ModelConfig, apply_model_file, apply_model_source};
 pub use plant::{GustConfig, PlantConfig, UnmodelledConfig};
@@ -707,15 +708,12 @@ fn read_controller(
     let k_w1 = gains(&mut s, "k_w1");
     let k_w2 = gains(&mut s, "k_w2");
     let k_w3 = gains(&mut s, "k_w3");
-    // s^3 + k1 s^2 + k2 s + k3 is Hurwitz iff all k > 0 and k1 k2 > k3 (Routh).
     for (name, k1, k2, k3) in [("k_p", k_p1, k_p2, k_p3), ("k_w", k_w1, k_w2, k_w3)] {
-        for axis in 0..3 {
-            if k1[axis] * k2[axis] <= k3[axis] {
-                s.problem(
-                    &format!("{name}3"),
-                    format!("axis {axis}: {name}1*{name}2 must exceed {name}3 for a Hurwitz error polynomial"),
-                );
-            }
+        for axis in unstable_axes(k1, k2, k3) {
+            s.problem(
+                &format!("{name}3"),
+                format!("axis {axis}: {name}1*{name}2 must exceed {name}3 for a Hurwitz error polynomial"),
+            );
         }
     }
     let c = ControllerConfig {
@@ -795,6 +793,12 @@ fn read_sim(doc: &Table, origins: &Origins, issues: &mut Vec<ConfigIssue>) -> Si
     }
     s.finish();
     c
+}
+
+/// The axes whose error polynomial s^3 + k1 s^2 + k2 s + k3 (eq. 4.11, 4.13) is not Hurwitz.
+/// With all k > 0 (checked apart), it is Hurwitz iff k1 k2 > k3 (Routh). The one such check.
+pub fn unstable_axes(k1: [f64; 3], k2: [f64; 3], k3: [f64; 3]) -> impl Iterator<Item = usize> {
+    (0..3).filter(move |&axis| k1[axis] * k2[axis] <= k3[axis])
 }
 
 #[cfg(test)]

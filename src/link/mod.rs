@@ -21,7 +21,6 @@ pub mod mission_file;
 pub mod mission_items;
 pub mod mission_proto;
 pub mod offboard;
-pub mod param_table;
 pub mod params;
 pub mod peers;
 pub mod run_stats;

@@ -7,176 +7,90 @@
 
 use mavlink::dialects::common::*;
 
-use crate::autopilot::{AutopilotParams, DataLinkAction, FailsafeParams, Settings};
+use crate::autopilot::{AutopilotParams, Settings};
 use crate::config::ControllerConfig;
 use crate::config::link::BatteryConfig;
 
-pub use super::param_table::{GAIN_NAMES, Kind, ParamSpec, TABLE};
+use crate::config::params::{GAINS, ParamValues};
+pub use crate::config::params::{Kind, ParamId, ParamSpec, SetError, TABLE};
 
-/// The live values of [`TABLE`].
+/// The live values of [`TABLE`], as the PARAM protocol sees them (by index).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Params {
-    values: Vec<f64>,
+    values: ParamValues,
 }
 
-/// Why a PARAM_SET was refused.
-#[derive(Clone, Debug, PartialEq)]
-pub enum SetError {
-    Unknown,
-    OutOfRange { min: f64, max: f64 },
-    NotFinite,
-    Unstable(String),
-}
-
+/// The index of the parameter called `name` (a PARAM_SET or PARAM_REQUEST_READ by name).
 pub fn index_of(name: &str) -> Option<usize> {
-    TABLE.iter().position(|p| p.name == name)
+    ParamId::from_name(name).map(ParamId::index)
 }
 
 impl Params {
     /// Defaults, with the controller gains and sysid taken from the running configuration.
     pub fn new(gains: &ControllerConfig, system_id: u8) -> Params {
-        let mut p = Params {
-            values: TABLE.iter().map(|s| s.default).collect(),
-        };
+        let mut values = ParamValues::default();
         let sets = [
             gains.k_p1, gains.k_p2, gains.k_p3, gains.k_w1, gains.k_w2, gains.k_w3,
         ];
-        for (names, values) in GAIN_NAMES.iter().zip(sets) {
-            for (name, v) in names.iter().zip(values) {
-                p.put(name, v);
+        for (ids, row) in GAINS.iter().zip(sets) {
+            for (id, v) in ids.iter().zip(row) {
+                values.put(*id, v);
             }
         }
-        p.put("TS_KH1", gains.k_h1);
-        p.put("TS_KH2", gains.k_h2);
-        p.put("TS_OMEGA_MIN", gains.omega_min_rad_s);
-        p.put("TS_KH_STEP", gains.k_h_step);
-        p.put("MAV_SYS_ID", system_id as f64);
-        p
+        values.put(ParamId::TS_KH1, gains.k_h1);
+        values.put(ParamId::TS_KH2, gains.k_h2);
+        values.put(ParamId::TS_OMEGA_MIN, gains.omega_min_rad_s);
+        values.put(ParamId::TS_KH_STEP, gains.k_h_step);
+        values.put(ParamId::MAV_SYS_ID, system_id as f64);
+        Params { values }
     }
 
-    fn put(&mut self, name: &str, v: f64) {
-        if let Some(i) = index_of(name) {
-            self.values[i] = v;
-        }
-    }
-
-    /// The value of a parameter of the table (0 for a name that is not in it).
-    pub fn get(&self, name: &str) -> f64 {
-        index_of(name).map_or(0.0, |i| self.values[i])
+    pub fn get(&self, id: ParamId) -> f64 {
+        self.values.get(id)
     }
 
     pub fn count(&self) -> usize {
-        self.values.len()
+        self.values.count()
     }
 
-    /// Sets a value after checking range and, for gains, that the error dynamics stay Hurwitz.
+    /// Sets the value of index `index` after the checks of [`ParamValues::set`].
     pub fn set(&mut self, index: usize, value: f64) -> Result<(), SetError> {
-        let spec = TABLE.get(index).ok_or(SetError::Unknown)?;
-        if !value.is_finite() {
-            return Err(SetError::NotFinite);
-        }
-        // The system id comes from the configuration and is never persisted: refuse changes.
-        if spec.name == "MAV_SYS_ID" && value != self.values[index] {
-            let v = self.values[index];
-            return Err(SetError::OutOfRange { min: v, max: v });
-        }
-        let value = if spec.kind == Kind::Int {
-            value.round()
-        } else {
-            value
-        };
-        if value < spec.min || value > spec.max {
-            return Err(SetError::OutOfRange {
-                min: spec.min,
-                max: spec.max,
-            });
-        }
-        let old = self.values[index];
-        self.values[index] = value;
-        if let Some(problem) = self.unstable_gains() {
-            self.values[index] = old;
-            return Err(SetError::Unstable(problem));
-        }
-        Ok(())
-    }
-
-    fn vec3(&self, names: &[&str; 3]) -> [f64; 3] {
-        [self.get(names[0]), self.get(names[1]), self.get(names[2])]
-    }
-
-    /// s^3 + k1 s^2 + k2 s + k3 is Hurwitz iff k1 k2 > k3 (all positive, checked by range).
-    fn unstable_gains(&self) -> Option<String> {
-        for (group, k) in [("TS_KP", 0), ("TS_KW", 3)] {
-            let (k1, k2, k3) = (
-                self.vec3(&GAIN_NAMES[k]),
-                self.vec3(&GAIN_NAMES[k + 1]),
-                self.vec3(&GAIN_NAMES[k + 2]),
-            );
-            for axis in 0..3 {
-                if k1[axis] * k2[axis] <= k3[axis] {
-                    return Some(format!(
-                        "{group}1*{group}2 must exceed {group}3 on axis {axis}"
-                    ));
-                }
-            }
-        }
-        None
+        let id = ParamId::from_index(index).ok_or(SetError::Unknown)?;
+        self.values.set(id, value)
     }
 
     /// The controller gains of this table over `base` (setup and feedback stay).
     pub fn controller(&self, base: &ControllerConfig) -> ControllerConfig {
         ControllerConfig {
-            k_p1: self.vec3(&GAIN_NAMES[0]),
-            k_p2: self.vec3(&GAIN_NAMES[1]),
-            k_p3: self.vec3(&GAIN_NAMES[2]),
-            k_w1: self.vec3(&GAIN_NAMES[3]),
-            k_w2: self.vec3(&GAIN_NAMES[4]),
-            k_w3: self.vec3(&GAIN_NAMES[5]),
-            k_h1: self.get("TS_KH1"),
-            k_h2: self.get("TS_KH2"),
-            omega_min_rad_s: self.get("TS_OMEGA_MIN"),
-            k_h_step: self.get("TS_KH_STEP"),
+            k_p1: self.values.vec3(&GAINS[0]),
+            k_p2: self.values.vec3(&GAINS[1]),
+            k_p3: self.values.vec3(&GAINS[2]),
+            k_w1: self.values.vec3(&GAINS[3]),
+            k_w2: self.values.vec3(&GAINS[4]),
+            k_w3: self.values.vec3(&GAINS[5]),
+            k_h1: self.get(ParamId::TS_KH1),
+            k_h2: self.get(ParamId::TS_KH2),
+            omega_min_rad_s: self.get(ParamId::TS_OMEGA_MIN),
+            k_h_step: self.get(ParamId::TS_KH_STEP),
             ..base.clone()
         }
     }
 
     pub fn autopilot(&self) -> AutopilotParams {
-        AutopilotParams {
-            takeoff_alt_m: self.get("MIS_TAKEOFF_ALT"),
-            rtl_return_alt_m: self.get("RTL_RETURN_ALT"),
-            cruise_speed_m_s: self.get("MPC_XY_CRUISE"),
-            max_speed_m_s: self.get("MPC_XY_VEL_MAX"),
-            climb_speed_m_s: self.get("MPC_Z_VEL_MAX_UP"),
-            descent_speed_m_s: self.get("MPC_Z_VEL_MAX_DN"),
-            land_speed_m_s: self.get("MPC_LAND_SPEED"),
-            accel_m_s2: self.get("MPC_ACC_HOR"),
-            yaw_rate_rad_s: self.get("MPC_YAWRAUTO_MAX").to_radians(),
-            acceptance_radius_m: self.get("NAV_ACC_RAD"),
-            disarm_land_s: self.get("COM_DISARM_LAND"),
-            disarm_preflight_s: self.get("COM_DISARM_PRFLT"),
-            offboard_loss_s: self.get("COM_OF_LOSS_T"),
-            offboard_bandwidth_rad_s: self.get("TS_OFF_W"),
-            failsafe: FailsafeParams {
-                battery_low: self.get("BAT_LOW_THR"),
-                battery_critical: self.get("BAT_CRIT_THR"),
-                battery_act: self.get("COM_LOW_BAT_ACT") != 0.0,
-                data_link_loss_s: self.get("COM_DL_LOSS_T"),
-                data_link_action: DataLinkAction::from_param(self.get("NAV_DLL_ACT")),
-            },
-        }
+        AutopilotParams::from_params(&self.values)
     }
 
     /// The battery pack of BAT1_* over `base` (its efficiency stays); the empty voltage is kept
     /// below the charged one.
     pub fn battery(&self, base: &BatteryConfig) -> BatteryConfig {
         BatteryConfig {
-            cells: self.get("BAT1_N_CELLS").max(1.0) as u64,
-            capacity_mah: self.get("BAT1_CAPACITY"),
-            cell_v_charged: self.get("BAT1_V_CHARGED"),
+            cells: self.get(ParamId::BAT1_N_CELLS).max(1.0) as u64,
+            capacity_mah: self.get(ParamId::BAT1_CAPACITY),
+            cell_v_charged: self.get(ParamId::BAT1_V_CHARGED),
             cell_v_empty: self
-                .get("BAT1_V_EMPTY")
-                .min(self.get("BAT1_V_CHARGED") - 0.01),
-            internal_resistance_ohm: self.get("BAT1_R_INTERNAL"),
+                .get(ParamId::BAT1_V_EMPTY)
+                .min(self.get(ParamId::BAT1_V_CHARGED) - 0.01),
+            internal_resistance_ohm: self.get(ParamId::BAT1_R_INTERNAL),
             efficiency: base.efficiency,
         }
     }
@@ -193,7 +107,7 @@ impl Params {
     /// PARAM_VALUE for index `i` (bytewise for integers).
     pub fn value_message(&self, i: usize) -> Option<MavMessage> {
         let spec = TABLE.get(i)?;
-        let v = self.values[i];
+        let v = self.values.get(spec.id);
         let (param_value, param_type) = match spec.kind {
             Kind::Float => (v as f32, MavParamType::MAV_PARAM_TYPE_REAL32),
             Kind::Int => (
@@ -203,7 +117,7 @@ impl Params {
         };
         Some(MavMessage::PARAM_VALUE(PARAM_VALUE_DATA {
             param_value,
-            param_count: self.values.len() as u16,
+            param_count: self.values.count() as u16,
             param_index: i as u16,
             param_id: spec.name.into(),
             param_type,
@@ -310,14 +224,9 @@ mod tests {
     }
 
     #[test]
-    fn table_is_dense_unique_and_fits_param_ids() {
-        for (i, a) in TABLE.iter().enumerate() {
-            assert!(a.name.len() <= 16, "{}", a.name);
-            assert!(a.min <= a.default && a.default <= a.max, "{}", a.name);
-            assert_eq!(index_of(a.name), Some(i), "duplicate {}", a.name);
-        }
+    fn gains_come_from_the_controller_config() {
         let p = params();
-        assert_eq!(p.get("TS_KP3_Z"), 100.0);
+        assert_eq!(p.get(ParamId::TS_KP3_Z), 100.0);
     }
 
     #[test]
@@ -402,7 +311,7 @@ mod tests {
             &mut changed,
         );
         assert!(matches!(r, ParamReply::ToAll(_, None)));
-        assert_eq!(p.get("BAT1_N_CELLS"), 6.0);
+        assert_eq!(p.get(ParamId::BAT1_N_CELLS), 6.0);
         assert_eq!(
             handle(
                 &mut p,
@@ -410,16 +319,6 @@ mod tests {
                 &mut changed
             ),
             ParamReply::None
-        );
-    }
-
-    /// The autopilot's own defaults are the table's (until the table is the one source).
-    #[test]
-    fn the_table_defaults_are_the_autopilot_defaults() {
-        let c = crate::config::default_config().unwrap();
-        assert_eq!(
-            Params::new(&c.controller, 1).autopilot(),
-            AutopilotParams::default()
         );
     }
 }

@@ -12,6 +12,7 @@ use crate::autopilot::{FlightMode, Refusal, VehicleCommand};
 use crate::link::codec::{self, RawCommand};
 use crate::link::commands::{self, CommandContext, Injection, Request};
 use crate::link::identity::{self, RequestedMode};
+use crate::link::params::ParamId;
 use crate::link::streams::{IntervalError, Stream};
 use crate::link::telemetry;
 
@@ -159,9 +160,11 @@ impl MavVehicle {
             }
             Request::Terminate => Vehicle(VehicleCommand::Terminate, None),
             // PX4 order: disabled refuses everything, then the simulator's support is checked.
-            Request::InjectFailure(_) if self.params.get("SYS_FAILURE_EN") != 1.0 => Refused(
-                Refusal::Denied("Failure injection disabled (SYS_FAILURE_EN = 0)"),
-            ),
+            Request::InjectFailure(_) if self.params.get(ParamId::SYS_FAILURE_EN) != 1.0 => {
+                Refused(Refusal::Denied(
+                    "Failure injection disabled (SYS_FAILURE_EN = 0)",
+                ))
+            }
             Request::InjectFailure(Injection::Unsupported) => {
                 Done(MavResult::MAV_RESULT_UNSUPPORTED)
             }

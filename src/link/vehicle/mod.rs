@@ -19,7 +19,7 @@ use super::convert::GeoFrame;
 use super::identity;
 use super::mission_items::{self, ItemContext};
 use super::mission_proto::{MissionOut, MissionProto};
-use super::params::{self, Params};
+use super::params::{ParamId, Params};
 use super::signing::{self, Signing};
 use super::streams::{Stream, StreamTable};
 use super::telemetry::{self, MissionView, View};
@@ -83,18 +83,16 @@ impl MavVehicle {
     pub fn new(config: &Config, unix_epoch_at_start_us: u64) -> MavVehicle {
         let lc = &config.link;
         let mut params = Params::new(&config.controller, lc.system_id);
-        for (name, v) in [
-            ("BAT1_N_CELLS", lc.battery.cells as f64),
-            ("BAT1_CAPACITY", lc.battery.capacity_mah),
-            ("BAT1_V_CHARGED", lc.battery.cell_v_charged),
-            ("BAT1_V_EMPTY", lc.battery.cell_v_empty),
-            ("BAT1_R_INTERNAL", lc.battery.internal_resistance_ohm),
+        for (id, v) in [
+            (ParamId::BAT1_N_CELLS, lc.battery.cells as f64),
+            (ParamId::BAT1_CAPACITY, lc.battery.capacity_mah),
+            (ParamId::BAT1_V_CHARGED, lc.battery.cell_v_charged),
+            (ParamId::BAT1_V_EMPTY, lc.battery.cell_v_empty),
+            (ParamId::BAT1_R_INTERNAL, lc.battery.internal_resistance_ohm),
         ] {
-            if let Some(i) = params::index_of(name)
-                && params.set(i, v).is_err()
-            {
+            if params.set(id.index(), v).is_err() {
                 tracing::warn!(
-                    name,
+                    name = id.name(),
                     v,
                     "battery config outside the param range; param default kept"
                 );

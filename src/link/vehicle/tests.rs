@@ -8,6 +8,7 @@ use crate::autopilot::FlightMode;
 use crate::config::default_config;
 use crate::control::Pose;
 use crate::link::codec;
+use crate::link::params::ParamId;
 use crate::link::telemetry;
 use crate::msg::{Fault, Phase};
 use crate::vehicle::SimVehicle;
@@ -300,7 +301,7 @@ fn inject_failure_needs_sys_failure_en_and_maps_onto_the_sim_faults() {
         param_type: MavParamType::MAV_PARAM_TYPE_INT32,
     });
     m.receive(0, &codec::encode(&GCS, &set), &mut v);
-    assert_eq!(m.params().get("SYS_FAILURE_EN"), 1.0);
+    assert_eq!(m.params().get(ParamId::SYS_FAILURE_EN), 1.0);
     // THEN motor 3 OFF stops rotor 3 only, through the --fault path (same STATUSTEXT).
     let (r, texts) = inject(&mut m, &mut v, motor, off, 3.0);
     assert_eq!(

@@ -9,7 +9,7 @@ mod wind;
 pub use actuators::ActuatorTruth;
 pub use wind::{WindField, gauss_markov_step};
 
-use crate::config::{BatteryConfig, EffectsConfig, GustConfig, UnmodelledConfig};
+use crate::config::{EffectsConfig, GustConfig, UnmodelledConfig, VoltageSagConfig};
 use crate::model::energy::total_power;
 use crate::model::terms::AeroTerms;
 use crate::model::{Geometry, N, Rotors};
@@ -39,7 +39,7 @@ pub struct Unmodelled {
     pub aero: AeroTerms,
     pub wind: WindField,
     pub actuators: ActuatorTruth,
-    battery: BatteryConfig,
+    battery: VoltageSagConfig,
     /// Energy the rotors have drawn (eq. 5.13 with the true speeds), J.
     pub energy_j: f64,
     active: bool,

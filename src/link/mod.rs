@@ -27,6 +27,7 @@ pub mod run_stats;
 pub mod signing;
 pub mod sitl;
 pub mod streams;
+mod swarm;
 pub mod telemetry;
 pub mod tlog;
 pub mod transport;

@@ -1,23 +1,31 @@
 //! The flight logic between a ground station and [`SimVehicle`]: PX4-like modes, arming,
 //! takeoff, landing, RTL, missions and offboard setpoints.
 //!
-//! Sans-IO and driven by sim time: requests come in as method calls (thesis frames, SI units),
-//! [`Autopilot::update`] runs once per physics tick before [`SimVehicle::step`] and hands the
-//! vehicle its C^3 reference, and what happened comes out as [`Event`]s. It knows nothing about
-//! MAVLink.
+//! Sans-IO and driven by sim time: requests come in as [`VehicleCommand`]s (thesis frames, SI
+//! units), [`Autopilot::check_failsafes`] and [`Autopilot::update`] run once per physics tick
+//! before [`SimVehicle::step`] and hand the vehicle its C^3 reference, and what happened comes
+//! out as [`Event`]s. Every flight decision is made here ([`failsafe`] holds the failsafes); it
+//! knows nothing about MAVLink.
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 
+pub mod command;
+pub mod failsafe;
 pub mod guidance;
 pub mod mission;
 
 use nalgebra::Rotation3;
 
 use crate::config::Config;
+use crate::config::params::ParamId::*;
+use crate::config::params::ParamValues;
 use crate::control::Pose;
 use crate::model::{Mat3, Vec3};
-use crate::sim::{Phase, SimVehicle, Telemetry};
+use crate::msg::{Phase, Telemetry};
 use crate::time::SimTime;
+use crate::vehicle::SimVehicle;
 use crate::world::World;
+pub use command::{Settings, VehicleCommand};
+pub use failsafe::{DataLinkAction, Failsafe, FailsafeParams};
 use guidance::{Guidance, Leg, MoveLimits, SmoothLimits, SmoothTarget};
 pub use mission::{Action, ItemPhase, MissionState};
 
@@ -87,6 +95,8 @@ pub enum Event {
         warning: bool,
         text: String,
     },
+    /// A fault or failsafe the pilot must hear about at once (STATUSTEXT CRITICAL).
+    Critical(String),
 }
 
 /// Tunables, set from the parameter table (PX4 names in brackets).
@@ -120,25 +130,37 @@ pub struct AutopilotParams {
     pub offboard_loss_s: f64,
     /// Offboard smoothing bandwidth, rad/s [TS_OFF_W].
     pub offboard_bandwidth_rad_s: f64,
+    /// Battery and data-link failsafes.
+    pub failsafe: FailsafeParams,
 }
 
 impl Default for AutopilotParams {
+    /// The defaults of the parameter table.
     fn default() -> Self {
+        AutopilotParams::from_params(&ParamValues::default())
+    }
+}
+
+impl AutopilotParams {
+    /// The autopilot's part of a parameter table.
+    pub fn from_params(p: &ParamValues) -> AutopilotParams {
         AutopilotParams {
-            takeoff_alt_m: 2.5,
-            rtl_return_alt_m: 5.0,
-            cruise_speed_m_s: 2.0,
-            max_speed_m_s: 5.0,
-            climb_speed_m_s: 1.0,
-            descent_speed_m_s: 0.7,
-            land_speed_m_s: 0.5,
-            accel_m_s2: 2.0,
-            yaw_rate_rad_s: 45f64.to_radians(),
-            acceptance_radius_m: 0.5,
-            disarm_land_s: 2.0,
-            disarm_preflight_s: 10.0,
-            offboard_loss_s: 1.0,
-            offboard_bandwidth_rad_s: 3.0,
+            takeoff_alt_m: p.get(MIS_TAKEOFF_ALT),
+            rtl_return_alt_m: p.get(RTL_RETURN_ALT),
+            cruise_speed_m_s: p.get(MPC_XY_CRUISE),
+            max_speed_m_s: p.get(MPC_XY_VEL_MAX),
+            climb_speed_m_s: p.get(MPC_Z_VEL_MAX_UP),
+            descent_speed_m_s: p.get(MPC_Z_VEL_MAX_DN),
+            land_speed_m_s: p.get(MPC_LAND_SPEED),
+            accel_m_s2: p.get(MPC_ACC_HOR),
+            // deg/s in the table
+            yaw_rate_rad_s: p.get(MPC_YAWRAUTO_MAX).to_radians(),
+            acceptance_radius_m: p.get(NAV_ACC_RAD),
+            disarm_land_s: p.get(COM_DISARM_LAND),
+            disarm_preflight_s: p.get(COM_DISARM_PRFLT),
+            offboard_loss_s: p.get(COM_OF_LOSS_T),
+            offboard_bandwidth_rad_s: p.get(TS_OFF_W),
+            failsafe: FailsafeParams::from_params(p),
         }
     }
 }
@@ -199,6 +221,7 @@ pub struct Autopilot {
     armed_at: Option<f64>,
     flown_since_arming: bool,
     landed_since: Option<f64>,
+    failsafe: Failsafe,
     events: Vec<Event>,
     last_t: f64,
 }
@@ -249,6 +272,7 @@ impl Autopilot {
             armed_at: None,
             flown_since_arming: false,
             landed_since: None,
+            failsafe: Failsafe::default(),
             events: Vec::new(),
             last_t: 0.0,
         }

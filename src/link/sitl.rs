@@ -1,9 +1,9 @@
 //! The SITL run: one vehicle or a swarm, each with its own MAVLink links, real-time pacing
 //! (`speed` x real time; the sim is the time master), flight log and tlog.
 //!
-//! Sim threads (one per core at most) each own some vehicles ([`SimVehicle`] + [`MavVehicle`]);
-//! each physics tick a vehicle drains the datagrams that arrived for it, runs the autopilot,
-//! steps the physics and queues the frames due. One transport thread ([`super::transport`])
+//! Sim threads (one per core at most) each own some vehicles (a [`crate::sim::Runner`] +
+//! [`MavVehicle`]); each physics tick a vehicle drains the datagrams that arrived for it (they
+//! become commands for the autopilot), steps the runner and queues the frames due. One transport thread ([`super::transport`])
 //! moves the bytes of every link. No thread waits for another.
 
 use std::fs::File;
@@ -19,10 +19,12 @@ use std::time::{Duration, Instant};
 use tokio::sync::mpsc;
 
 use super::mission_file;
+use super::run_stats::RunStats;
 use super::signing::{self, Signing};
+use super::swarm::{check_ports, swarm_member};
 use super::tlog::{TlogWriter, unix_now_us};
 use super::transport::{self, Datagram, LinkIo, TransportStats};
-use super::vehicle::{BadInput, MavVehicle};
+use super::vehicle::{MavVehicle, Piloted};
 use crate::config::Config;
 use crate::log::FlightLogWriter;
 use crate::sim::SimVehicle;
@@ -91,77 +93,6 @@ pub struct SitlOptions {
     pub duration_s: Option<f64>,
     /// Actuator faults to inject (`--fault rotor3@t=20s`).
     pub faults: Vec<crate::sim::fault::ScheduledFault>,
-}
-
-/// What a finished run measured, per vehicle.
-#[derive(Clone, Debug, PartialEq)]
-pub struct RunStats {
-    pub sim_time_s: f64,
-    pub wall_time_s: f64,
-    /// Fraction of wall time this vehicle's sim thread spent computing (the rest it slept for
-    /// pacing); shared by the vehicles of one thread.
-    pub busy_fraction: f64,
-    /// Largest lag of the sim behind `speed` x wall time seen by this vehicle's sim thread after
-    /// the first 0.5 s, s of sim time (pacing sleeps make ~0.5-1 ms normal; real time is lost
-    /// when it grows).
-    pub max_lag_s: f64,
-    pub bad_input: BadInput,
-    pub datagrams_in: u64,
-    pub datagrams_out: u64,
-    /// Datagrams the sim had no room for.
-    pub dropped_in: u64,
-    /// Datagrams refused by the transport: over their sender's budget or oversized.
-    pub rate_limited: u64,
-    pub dropped_out: u64,
-}
-
-impl RunStats {
-    /// Achieved speed (sim time / wall time).
-    pub fn speed(&self) -> f64 {
-        self.sim_time_s / self.wall_time_s.max(1e-9)
-    }
-    /// How much faster than needed the sim could run: speed / busy fraction.
-    pub fn headroom(&self) -> f64 {
-        self.speed() / self.busy_fraction.max(1e-9)
-    }
-}
-
-/// The swarm's figures from its vehicles' [`RunStats`] (what `tiltsim swarm` prints and the
-/// swarm bench judges).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SwarmStats {
-    pub vehicles: usize,
-    /// Speed of the slowest vehicle.
-    pub slowest_speed: f64,
-    /// Largest lag of any sim thread, s.
-    pub max_lag_s: f64,
-    /// Mean busy fraction of the sim threads, weighted by vehicles.
-    pub busy_fraction: f64,
-    /// Frames sent per vehicle and wall second, mean.
-    pub frames_out_per_s: f64,
-    /// Datagrams dropped between threads (queues full), in and out, all vehicles.
-    pub dropped: u64,
-}
-
-impl SwarmStats {
-    pub fn of(stats: &[RunStats]) -> SwarmStats {
-        let n = stats.len().max(1) as f64;
-        SwarmStats {
-            vehicles: stats.len(),
-            slowest_speed: stats
-                .iter()
-                .map(RunStats::speed)
-                .fold(f64::INFINITY, f64::min),
-            max_lag_s: stats.iter().map(|s| s.max_lag_s).fold(0.0, f64::max),
-            busy_fraction: stats.iter().map(|s| s.busy_fraction).sum::<f64>() / n,
-            frames_out_per_s: stats
-                .iter()
-                .map(|s| s.datagrams_out as f64 / s.wall_time_s.max(1e-9))
-                .sum::<f64>()
-                / n,
-            dropped: stats.iter().map(|s| s.dropped_in + s.dropped_out).sum(),
-        }
-    }
 }
 
 /// A running SITL: one vehicle ([`Sitl::start`]) or several ([`Sitl::start_swarm`]).
@@ -290,63 +221,6 @@ impl Drop for Sitl {
     }
 }
 
-/// Vehicle i of `count`: instance i's identity and ports, its place on the grid.
-fn swarm_member(base: &Config, i: usize, count: usize) -> Config {
-    let mut c = base.clone();
-    if count == 1 {
-        return c;
-    }
-    c.link = base.link.for_instance(i as u16);
-    let columns = (count as f64).sqrt().ceil() as usize;
-    c.link.start_xy_m[0] += (i % columns) as f64 * SWARM_SPACING_M;
-    c.link.start_xy_m[1] += (i / columns) as f64 * SWARM_SPACING_M;
-    c
-}
-
-/// Every vehicle needs its own system id, and a vehicle whose link sends to another vehicle's
-/// socket would take that vehicle's traffic (PX4's API ports 14540 + i reach the local ports
-/// 14580 + j from instance 40 on).
-fn check_ports(configs: &[Config]) -> Result<(), SitlError> {
-    let local: Vec<(usize, &str, u16)> = configs
-        .iter()
-        .enumerate()
-        .flat_map(|(i, c)| {
-            c.link
-                .endpoints
-                .iter()
-                .map(move |e| (i, e.name.as_str(), e.local_port))
-        })
-        .filter(|(_, _, p)| *p != 0)
-        .collect();
-    for (i, c) in configs.iter().enumerate() {
-        if let Some(j) = configs[..i]
-            .iter()
-            .position(|o| o.link.system_id == c.link.system_id)
-        {
-            return Err(SitlError::Swarm(format!(
-                "vehicle {i} would have system id {} like vehicle {j}; with system_id = {} \
-                 at most {} vehicles fit in 1..=254",
-                c.link.system_id,
-                configs[0].link.system_id,
-                255 - configs[0].link.system_id as usize
-            )));
-        }
-        for e in &c.link.endpoints {
-            if !e.remote.ip().is_loopback() {
-                continue;
-            }
-            if let Some((j, name, _)) = local.iter().find(|(_, _, p)| *p == e.remote.port()) {
-                return Err(SitlError::Swarm(format!(
-                    "vehicle {i}'s {} link would send to {}, the {name} port of vehicle {j}; \
-                     use fewer vehicles or move the port bases in [link.*] (local_port = 0 picks free ports)",
-                    e.name, e.remote
-                )));
-            }
-        }
-    }
-    Ok(())
-}
-
 type Wiring = (VehicleLoop, Vec<LinkIo>, Vec<SocketAddr>);
 
 /// Binds one vehicle's links, opens its logs and builds its sim and MAVLink side.
@@ -379,8 +253,9 @@ fn start_vehicle(
     let (flight_log, tlog) = open_logs(config, out_dir)?;
 
     let (x, y) = (lc.start_xy_m[0], lc.start_xy_m[1]);
-    let mut vehicle = SimVehicle::on_ground(config, x, y, lc.start_yaw_deg.to_radians())?;
-    let mut mav = MavVehicle::new(config, &vehicle, unix_now_us());
+    let vehicle = SimVehicle::on_ground(config, x, y, lc.start_yaw_deg.to_radians())?;
+    let mut mav = MavVehicle::new(config, unix_now_us());
+    let mut runner = mav.runner(config, vehicle).with_log(flight_log);
     if signing.is_enabled() {
         tracing::info!(
             "MAVLink 2 signing on: unsigned frames refused except {:?}",
@@ -388,11 +263,11 @@ fn start_vehicle(
         );
     }
     mav.set_signing(signing);
-    mav.schedule_faults(&opts.faults);
+    runner.schedule_faults(&opts.faults);
     if let Some(path) = &opts.mission {
         let items = mission_file::load(path).map_err(SitlError::Mission)?;
         let n = items.len();
-        mav.load_mission(items, &mut vehicle)
+        mav.load_mission(items, &mut runner)
             .map_err(|e| SitlError::Mission(format!("{}: {e}", path.display())))?;
         tracing::info!(items = n, file = %path.display(), "mission loaded");
     }
@@ -413,15 +288,12 @@ fn start_vehicle(
             stats: stats.clone(),
         });
     }
-    let log_every = 1_000_000_000 / config.sim.log_rate_hz.max(1);
     let lp = VehicleLoop {
-        vehicle,
+        runner,
         mav,
         inbound,
         senders,
-        flight_log,
         dropped_out: 0,
-        log_every,
     };
     Ok((lp, io, local_addrs))
 }
@@ -476,16 +348,14 @@ fn open_logs(
     Ok((flight, tlog))
 }
 
-/// One vehicle in a sim thread: its sim, its MAVLink side, its queues and its flight log.
+/// One vehicle in a sim thread: its runner (vehicle, autopilot, faults, battery, flight log),
+/// its MAVLink side and its queues.
 struct VehicleLoop {
-    vehicle: SimVehicle,
+    runner: Piloted<BufWriter<File>>,
     mav: MavVehicle,
     inbound: Receiver<Datagram>,
     senders: Vec<mpsc::Sender<Vec<u8>>>,
-    flight_log: Option<FlightLog>,
     dropped_out: u64,
-    /// Flight log row interval, ns of sim time.
-    log_every: u64,
 }
 
 impl VehicleLoop {
@@ -494,11 +364,11 @@ impl VehicleLoop {
             let Ok((link, bytes)) = self.inbound.try_recv() else {
                 break;
             };
-            self.mav.receive(link, &bytes, &mut self.vehicle);
+            self.mav.receive(link, &bytes, &mut self.runner);
         }
-        self.mav.before_step(&mut self.vehicle);
-        self.vehicle.step();
-        self.mav.after_step(&self.vehicle);
+        if let Err(e) = self.mav.tick(&mut self.runner) {
+            tracing::warn!(error = %e, "flight log write failed; logging stops");
+        }
         for o in self.mav.take_outgoing() {
             if let Some(tx) = self.senders.get(o.link)
                 && tx.try_send(o.bytes).is_err()
@@ -506,41 +376,21 @@ impl VehicleLoop {
                 self.dropped_out += 1;
             }
         }
-        self.log_row();
-    }
-
-    fn log_row(&mut self) {
-        let Some(log) = &mut self.flight_log else {
-            return;
-        };
-        let ns = self.vehicle.time().0;
-        if !ns.is_multiple_of(self.log_every) {
-            return;
-        }
-        let (omega_cmd, alpha_cmd) = self.vehicle.commanded_actuators();
-        if let Err(e) = log.write_row(&self.vehicle.telemetry(), &omega_cmd, &alpha_cmd) {
-            tracing::warn!(error = %e, "flight log write failed; logging stops");
-            self.flight_log = None;
-        } else if ns.is_multiple_of(1_000_000_000) {
-            let _ = log.flush();
-        }
     }
 
     /// Steps until sim time reaches `until`.
     fn advance(&mut self, until: SimTime) {
-        while self.vehicle.time() < until {
+        while self.runner.time() < until {
             self.tick();
         }
     }
 
     /// Flushes the log, closes the links (which ends their transport tasks) and reports.
     fn finish(&mut self, wall_s: f64, busy_fraction: f64, max_lag_s: f64) -> RunStats {
-        if let Some(log) = &mut self.flight_log {
-            let _ = log.flush();
-        }
+        let _ = self.runner.flush();
         self.senders.clear();
         RunStats {
-            sim_time_s: self.vehicle.time().as_secs_f64(),
+            sim_time_s: self.runner.time().as_secs_f64(),
             wall_time_s: wall_s,
             busy_fraction,
             max_lag_s,
@@ -574,18 +424,18 @@ fn run_sim_thread(
         }
         let behind = group
             .iter()
-            .map(|(_, l)| l.vehicle.time())
+            .map(|(_, l)| l.runner.time())
             .min()
             .unwrap_or(target);
         if wall > LAG_WARMUP_S && target > behind {
             max_lag = max_lag.max(SimTime(target.0 - behind.0));
         }
         for (_, l) in &mut group {
-            let batch_end = SimTime(l.vehicle.time().0 + MAX_BATCH_NS);
+            let batch_end = SimTime(l.runner.time().0 + MAX_BATCH_NS);
             l.advance(target.min(batch_end));
         }
         busy += work.elapsed();
-        let behind = group.iter().map(|(_, l)| l.vehicle.time()).min();
+        let behind = group.iter().map(|(_, l)| l.runner.time()).min();
         if end.is_some_and(|e| behind.is_none_or(|b| b >= e)) {
             break;
         }
@@ -611,45 +461,4 @@ fn run_sim_thread(
         );
     }
     out
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn run(sim_s: f64, lag_s: f64, out: u64, dropped: (u64, u64)) -> RunStats {
-        RunStats {
-            sim_time_s: sim_s,
-            wall_time_s: 10.0,
-            busy_fraction: 0.1,
-            max_lag_s: lag_s,
-            bad_input: BadInput::default(),
-            datagrams_in: 0,
-            datagrams_out: out,
-            dropped_in: dropped.0,
-            rate_limited: 0,
-            dropped_out: dropped.1,
-        }
-    }
-
-    #[test]
-    fn a_swarm_is_as_slow_as_its_slowest_vehicle() {
-        let s = SwarmStats::of(&[run(10.0, 0.002, 4000, (1, 0)), run(9.9, 0.03, 5000, (0, 2))]);
-        assert_eq!(s.vehicles, 2);
-        assert!((s.slowest_speed - 0.99).abs() < 1e-12);
-        assert_eq!((s.max_lag_s, s.dropped), (0.03, 3));
-        assert!((s.frames_out_per_s - 450.0).abs() < 1e-9);
-    }
-
-    #[test]
-    fn a_swarm_member_is_its_instance_on_the_grid() {
-        let base = crate::config::default_config().unwrap();
-        let c = swarm_member(&base, 5, 9);
-        assert_eq!(c.link.system_id, 6);
-        assert_eq!(c.link.endpoints[1].local_port, 14585);
-        assert_eq!(c.link.endpoints[1].remote.port(), 14545);
-        // 3 columns: vehicle 5 is column 2 of row 1.
-        assert_eq!(c.link.start_xy_m, [4.0, 2.0]);
-        assert_eq!(swarm_member(&base, 0, 1), base);
-    }
 }

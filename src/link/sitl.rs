@@ -288,12 +288,20 @@ fn start_vehicle(
             stats: stats.clone(),
         });
     }
+    // flight.mcap is made from flight.csv when the run ends (so the two agree row for row)
+    let recording = out_dir.filter(|_| lc.flight_log).map(|d| {
+        (
+            d.to_path_buf(),
+            crate::model::Geometry::from_config(&config.vehicle),
+        )
+    });
     let lp = VehicleLoop {
         runner,
         mav,
         inbound,
         senders,
         dropped_out: 0,
+        recording,
     };
     Ok((lp, io, local_addrs))
 }
@@ -356,6 +364,8 @@ struct VehicleLoop {
     inbound: Receiver<Datagram>,
     senders: Vec<mpsc::Sender<Vec<u8>>>,
     dropped_out: u64,
+    /// The log directory and the vehicle, for flight.mcap at the end.
+    recording: Option<(PathBuf, crate::model::Geometry)>,
 }
 
 impl VehicleLoop {
@@ -388,6 +398,17 @@ impl VehicleLoop {
     /// Flushes the log, closes the links (which ends their transport tasks) and reports.
     fn finish(&mut self, wall_s: f64, busy_fraction: f64, max_lag_s: f64) -> RunStats {
         let _ = self.runner.flush();
+        if let Some((dir, geom)) = &self.recording {
+            let made = crate::log::reader::FlightLog::read(&dir.join("flight.csv"))
+                .map_err(|e| e.to_string())
+                .and_then(|log| {
+                    crate::log::mcap::write_flight_log(&log, geom, &dir.join("flight.mcap"))
+                        .map_err(|e| e.to_string())
+                });
+            if let Err(e) = made {
+                tracing::warn!("no flight.mcap in {}: {e}", dir.display());
+            }
+        }
         self.senders.clear();
         RunStats {
             sim_time_s: self.runner.time().as_secs_f64(),

@@ -53,6 +53,11 @@ struct RunArgs {
     /// tilt2=10deg@t=5s; a CRITICAL STATUSTEXT announces it. Repeatable.
     #[arg(long = "fault")]
     faults: Vec<ScheduledFault>,
+    /// Serve a live view over the Foxglove WebSocket protocol on HOST:PORT (default
+    /// 127.0.0.1:8765; vehicle i of a swarm on PORT + i). Open it in Foxglove or Lichtblick
+    /// with "Open connection" > Foxglove WebSocket.
+    #[arg(long, num_args = 0..=1, default_missing_value = "127.0.0.1:8765", value_name = "HOST:PORT")]
+    foxglove: Option<String>,
 }
 
 #[derive(Subcommand)]
@@ -328,6 +333,17 @@ fn read_logs(
     Ok((logs, infos, vehicle))
 }
 
+/// "HOST:PORT" of `--foxglove`, with a clear error.
+fn parse_host_port(s: &str) -> Result<(String, u16), String> {
+    let (host, port) = s
+        .rsplit_once(':')
+        .ok_or_else(|| format!("--foxglove {s}: expected HOST:PORT, e.g. 127.0.0.1:8765"))?;
+    let port = port
+        .parse::<u16>()
+        .map_err(|_| format!("--foxglove {s}: {port} is not a port number (0-65535)"))?;
+    Ok((host.to_string(), port))
+}
+
 /// `run` (count = 1) and `swarm`: starts the vehicles, waits for Ctrl-C, SIGTERM or the
 /// duration, and prints what the run measured.
 fn run_sitl(
@@ -356,6 +372,10 @@ fn run_sitl(
             out_dir: out_dir.clone(),
             duration_s: args.duration,
             faults: args.faults,
+            foxglove: match &args.foxglove {
+                Some(a) => Some(parse_host_port(a)?),
+                None => None,
+            },
         },
         count,
     )?;

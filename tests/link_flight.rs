@@ -404,6 +404,7 @@ fn a_run_writes_the_flight_log_and_a_tlog_of_all_traffic() {
     let config = config_for(sock.local_addr().unwrap(), sink.local_addr().unwrap());
     let sitl = tiltsim::link::Sitl::start(tiltsim::link::SitlOptions {
         faults: Vec::new(),
+        foxglove: None,
         config,
         speed: 20.0,
         mission: None,

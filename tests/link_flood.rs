@@ -274,6 +274,7 @@ fn hover_through_a_flood(until: Until, command_try_s: f64) -> Flooded {
         out_dir: None,
         duration_s: None,
         faults: Vec::new(),
+        foxglove: None,
     })
     .expect("SITL starts");
     let stop = Arc::new(AtomicBool::new(false));

@@ -96,6 +96,7 @@ fn three_vehicles_have_their_own_identity_and_only_the_addressed_one_flies() {
             out_dir: None,
             duration_s: None,
             faults: Vec::new(),
+            foxglove: None,
         },
         3,
     )
@@ -186,6 +187,7 @@ fn a_swarm_that_does_not_fit_is_refused_with_the_reason() {
         out_dir: None,
         duration_s: Some(0.1),
         faults: Vec::new(),
+        foxglove: None,
     };
     let c = default_config().unwrap();
     let err = Sitl::start_swarm(opts(c.clone()), 41)

@@ -16,6 +16,6 @@ echo "== real ground-station clients: MAVSDK 4.x, pymavlink, MAVProxy (pytest in
 cargo build --release --bin tiltsim
 python3 -m venv .venv
 .venv/bin/pip install --quiet --disable-pip-version-check \
-    'pymavlink>=2.4.50,<2.5' 'mavsdk>=4.1,<5' 'MAVProxy>=1.8.75,<1.9' 'pytest>=8,<10' 'mcap>=1.6,<2'
+    'pymavlink>=2.4.50,<2.5' 'mavsdk>=4.1,<5' 'MAVProxy>=1.8.75,<1.9' 'pytest>=8,<10' 'mcap>=1.6,<2' 'websockets>=13,<16'
 .venv/bin/python -m pytest -q -p no:cacheprovider tests/python
 echo "all tests passed"

@@ -172,6 +172,7 @@ pub fn run_swarm_bench(
             out_dir: None,
             duration_s: Some(seconds),
             faults: Vec::new(),
+            foxglove: None,
         },
         count,
     )?;

@@ -74,6 +74,12 @@ pub enum SitlError {
     Count(usize),
     #[error("swarm: {0}")]
     Swarm(String),
+    #[error("live view on {host}:{port}: {reason}")]
+    LiveView {
+        host: String,
+        port: u16,
+        reason: String,
+    },
 }
 
 /// How to run.
@@ -93,6 +99,8 @@ pub struct SitlOptions {
     pub duration_s: Option<f64>,
     /// Actuator faults to inject (`--fault rotor3@t=20s`).
     pub faults: Vec<crate::sim::fault::ScheduledFault>,
+    /// Live view (host, port) over the Foxglove WebSocket protocol; vehicle i on port + i.
+    pub foxglove: Option<(String, u16)>,
 }
 
 /// A running SITL: one vehicle ([`Sitl::start`]) or several ([`Sitl::start_swarm`]).
@@ -134,7 +142,24 @@ impl Sitl {
                 Some(d) if count > 1 => Some(d.join(format!("vehicle-{i}"))),
                 d => d.clone(),
             };
-            let (lp, io, addrs) = start_vehicle(&opts, config, out_dir.as_deref(), &stats[i])?;
+            let (mut lp, io, addrs) = start_vehicle(&opts, config, out_dir.as_deref(), &stats[i])?;
+            if let Some((host, base)) = &opts.foxglove {
+                let port = base.checked_add(i as u16).ok_or(SitlError::LiveView {
+                    host: host.clone(),
+                    port: *base,
+                    reason: format!("port {base} + vehicle {i} is past 65535"),
+                })?;
+                let geom = crate::model::Geometry::from_config(&config.vehicle);
+                let live = crate::log::live::LiveView::start(host, port, &geom).map_err(|e| {
+                    SitlError::LiveView {
+                        host: host.clone(),
+                        port,
+                        reason: e.to_string(),
+                    }
+                })?;
+                tracing::info!(vehicle = i, "live view on ws://{host}:{}", live.port());
+                lp.live = Some(live);
+            }
             loops.push((i, lp));
             links.extend(io);
             local_addrs.push(addrs);
@@ -302,6 +327,7 @@ fn start_vehicle(
         senders,
         dropped_out: 0,
         recording,
+        live: None,
     };
     Ok((lp, io, local_addrs))
 }
@@ -366,6 +392,7 @@ struct VehicleLoop {
     dropped_out: u64,
     /// The log directory and the vehicle, for flight.mcap at the end.
     recording: Option<(PathBuf, crate::model::Geometry)>,
+    live: Option<crate::log::live::LiveView>,
 }
 
 impl VehicleLoop {
@@ -378,6 +405,11 @@ impl VehicleLoop {
         }
         if let Err(e) = self.mav.tick(&mut self.runner) {
             tracing::warn!(error = %e, "flight log write failed; logging stops");
+        }
+        if let Some(live) = &mut self.live
+            && live.due(self.runner.time().as_secs_f64())
+        {
+            live.publish(&self.runner.vehicle().telemetry());
         }
         for o in self.mav.take_outgoing() {
             if let Some(tx) = self.senders.get(o.link)

@@ -91,6 +91,24 @@ impl McapSample {
     }
 }
 
+impl McapSample {
+    /// The sample of a live vehicle's telemetry.
+    pub fn of_telemetry(tel: &crate::msg::Telemetry, n: usize) -> McapSample {
+        McapSample {
+            t_s: tel.time.as_secs_f64(),
+            p_w: tel.p_w,
+            q_wb: tel.q_wb,
+            omega_rad_s: tel.rotor_speed_rad_s[..n].to_vec(),
+            alpha_rad: tel.alpha[..n].to_vec(),
+            lambda: tel.lambda[..n].to_vec(),
+            power_w: tel.power_w,
+            energy_j: tel.energy_j,
+            p_ref_w: tel.reference.p,
+            r_ref: Rotation3::from_matrix_unchecked(tel.reference.r),
+        }
+    }
+}
+
 /// Writes `log` (a flight of the vehicle `geom`) to `path` as MCAP.
 pub fn write_flight_log(
     log: &FlightLog,

@@ -1,6 +1,7 @@
 //! The tiltsim flight log (CSV, version 1; `../shared/flight-log.md`): one row per sample,
 //! W/B frames and SI units. PX4 ULog files are read into the same [`FlightLog`] by [`ulog`].
 
+pub mod live;
 pub mod mcap;
 pub mod reader;
 pub mod ulog;

@@ -55,6 +55,7 @@ impl Gcs {
             out_dir: None,
             duration_s: None,
             faults: Vec::new(),
+            foxglove: None,
         })
         .expect("SITL starts");
         let vehicle = sitl.local_addrs[0][0];

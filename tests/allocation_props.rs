@@ -77,7 +77,7 @@ proptest! {
     }
 
     /// `allocation = "plain"` is the literal eq. 4.9: u = A^+ (v) + (I - A^+ A) z with the
-    /// Moore-Penrose inverse of the raw A, here from nalgebra's SVD (not the code's Cholesky
+    /// Moore-Penrose inverse of the raw A, here from a QR factorisation (not the code's Cholesky
     /// solve). It tracks the jerk reference as exactly as the normalised reading (A A^+ = I), and
     /// without z it is the smallest raw-norm solution, which the normalised one is not.
     #[test]
@@ -87,11 +87,17 @@ proptest! {
         let a = jerk_matrix(&g, &r, &inv, &rotors);
         let scale = Allocation::Plain.omega_scale(3270.0);
         prop_assert_eq!(scale, 1.0);
-        let svd_pinv = a.pseudo_inverse(1e-12).unwrap();
-        let literal = svd_pinv * v + (SMatrix::<f64, 12, 12>::identity() - svd_pinv * a) * z;
+        // A^+ of a full-rank wide A from the QR of A^T = Q R: A^+ = Q R^-T (no Gram matrix, unlike
+        // the code's Cholesky solve; nalgebra's SVD missed A A^+ = I by O(1) on some cases here)
+        let qr = a.transpose().qr();
+        let r_inv_t = qr.r().transpose().try_inverse().unwrap();
+        let qr_pinv = qr.q() * r_inv_t;
+        prop_assert!((a * qr_pinv - SMatrix::<f64, 6, 6>::identity()).norm() < 1e-6);
+        let literal = qr_pinv * v + (SMatrix::<f64, 12, 12>::identity() - qr_pinv * a) * z;
         let plain = solve_allocation(&a, &v, &z, scale, 0.0).unwrap();
+        prop_assert!((a * plain - v).norm() < 1e-7 * (1.0 + v.norm()), "plain misses v: {}", (a * plain - v).norm());
+        prop_assert!((a * literal - v).norm() < 1e-7 * (1.0 + v.norm()), "literal misses v: {}", (a * literal - v).norm());
         prop_assert!((plain - literal).norm() < 1e-6 * (1.0 + literal.norm()), "{plain} vs {literal}");
-        prop_assert!((a * plain - v).norm() < 1e-7 * (1.0 + v.norm()));
         let min_norm = solve_allocation(&a, &v, &Vec12::zeros(), scale, 0.0).unwrap();
         let normalised = solve_allocation(&a, &v, &Vec12::zeros(), 3270.0, 0.0).unwrap();
         prop_assert!((a * normalised - v).norm() < 1e-7 * (1.0 + v.norm()));

@@ -42,12 +42,17 @@ pub struct SurfaceBelow {
 }
 
 impl SurfaceBelow {
+    /// Height of a hub at `hub_z` (W) above this surface, m.
+    pub fn height(&self, hub_z: f64) -> f64 {
+        hub_z - self.top_z
+    }
+
     /// (3.4, 5.2, 5.8) lambda of a rotor whose hub is at height `hub_z` (W) with its axis at
     /// `cos_phi` = (R a_i)_z to the surface normal; sin(phi) follows since the axis is a unit
     /// vector. The one place where a rotor's pose over a surface becomes lambda: the plant,
     /// the controller's model and identification all call it.
     pub fn proximity(&self, law: &ProximityLaw, hub_z: f64, cos_phi: f64) -> RotorProximity {
-        let h = hub_z - self.top_z;
+        let h = self.height(hub_z);
         let lambda = if h < law.cutoff_height_m {
             let sin_phi = (1.0 - cos_phi * cos_phi).max(0.0).sqrt();
             law.lambda(cos_phi, sin_phi, h, self.coverage)
@@ -98,20 +103,26 @@ impl World {
             coverage: 1.0,
             surface: None,
         };
-        let mut best_strength = law.strength(hub_w.z - self.ground_z, 1.0);
+        // The ground's strength is only needed once a surface covers part of the disk.
+        let mut best_strength = None;
         for (i, s) in self.surfaces.iter().enumerate() {
             if s.top_z >= hub_w.z {
                 continue;
             }
             let mu = disk_rect_coverage(hub_w.x, hub_w.y, r, s.x.0, s.x.1, s.y.0, s.y.1);
+            if mu <= 0.0 {
+                continue;
+            }
             let strength = law.strength(hub_w.z - s.top_z, mu);
-            if mu > 0.0 && strength > best_strength {
+            let to_beat =
+                *best_strength.get_or_insert_with(|| law.strength(hub_w.z - self.ground_z, 1.0));
+            if strength > to_beat {
                 best = SurfaceBelow {
                     top_z: s.top_z,
                     coverage: mu,
                     surface: Some(i),
                 };
-                best_strength = strength;
+                best_strength = Some(strength);
             }
         }
         best

@@ -4,7 +4,7 @@
 
 use crate::config::{AccelerationFeedback, ControllerConfig, EffectsConfig, VehicleConfig};
 use crate::model::allocation::{
-    JerkMatrix, RotorInputs, Vec6, Vec12, jerk_drift, jerk_model, solve_allocation,
+    JerkMatrix, RotorInputs, Vec6, Vec12, jerk_drift, jerk_model_with_axes, solve_allocation,
 };
 use crate::model::cost::{CostParams, total_cost};
 use crate::model::proximity::{ProximityLaw, omega_rest_near_surface};
@@ -119,8 +119,13 @@ impl Controller {
         self.omega_min_sq = gains.omega_min_rad_s.powi(2);
     }
 
-    /// lambda_i, d lambda_i / d alpha_i and Omega_rest,i from the controller's model.
-    fn rotor_model(&self, est: &StateEstimate, alpha: &Rotors) -> (Rotors, Rotors, Rotors) {
+    /// lambda_i, d lambda_i / d alpha_i and Omega_rest,i from the controller's model, given the
+    /// rotor axes and their tilt derivatives in B.
+    fn rotor_model(
+        &self,
+        est: &StateEstimate,
+        axes_b: &[(Vec3, Vec3); N],
+    ) -> (Rotors, Rotors, Rotors) {
         let free = self.geom.omega_rest();
         let (mut lambda, mut dlambda, mut rest) = ([1.0; N], [0.0; N], [free; N]);
         if !self.aware {
@@ -133,7 +138,7 @@ impl Controller {
             if h >= self.law.cutoff_height_m {
                 continue; // out of reach: lambda = 1, free resting speed
             }
-            let (axis_b, daxis_b) = self.geom.rotor_axis_and_dalpha_b(i, alpha[i]);
+            let (axis_b, daxis_b) = axes_b[i];
             let (axis, daxis) = (est.r_wb * axis_b, est.r_wb * daxis_b);
             (lambda[i], dlambda[i]) =
                 self.law
@@ -150,7 +155,9 @@ impl Controller {
             .model_terms
             .as_ref()
             .map_or(est.alpha, |m| m.model_tilts(&est.alpha));
-        let (lambda, dlambda, mut omega_rest) = self.rotor_model(est, &alpha);
+        let axes: [(Vec3, Vec3); N] =
+            std::array::from_fn(|i| self.geom.rotor_axis_and_dalpha_b(i, alpha[i]));
+        let (lambda, dlambda, mut omega_rest) = self.rotor_model(est, &axes);
         let omega_sq = est.omega_sq.map(|w| w.max(0.0));
         // (4.8) A(alpha, Omega), with the body wrench of the same columns
         let mut rotors = RotorInputs {
@@ -172,7 +179,7 @@ impl Controller {
             extra = wrench;
         }
         let (a, f_rotors, tau_rotors) =
-            jerk_model(&self.geom, &est.r_wb, &self.inertia_inv, &rotors);
+            jerk_model_with_axes(&self.geom, &est.r_wb, &self.inertia_inv, &rotors, &axes);
         // the [model] wrench joins the rotors' (4.3) and the drift b of (4.8)
         let (f_b, tau_b) = (f_rotors + extra.force_b, tau_rotors + extra.torque_b);
         let b = jerk_drift(&self.geom, &est.r_wb, &est.omega_b, &f_b);

@@ -48,11 +48,10 @@ pub fn wrench_matrix(geom: &Geometry, alpha: &[f64], lambda: &[f64]) -> DMatrix<
 fn wrench_column_and_dalpha(
     geom: &Geometry,
     i: usize,
-    alpha: f64,
+    (a, da): (Vec3, Vec3),
     lambda: f64,
     dlambda: f64,
 ) -> [Vec3; 4] {
-    let (a, da) = geom.rotor_axis_and_dalpha_b(i, alpha);
     let o = &geom.rotor_pos_b[i];
     let k = geom.spin[i] * geom.c_tau;
     let f = a * (geom.c_f * lambda);
@@ -79,17 +78,26 @@ pub fn jerk_model(
     inertia_inv: &Mat3,
     rotors: &RotorInputs,
 ) -> (JerkMatrix, Vec3, Vec3) {
+    let axes = std::array::from_fn(|i| geom.rotor_axis_and_dalpha_b(i, rotors.alpha[i]));
+    jerk_model_with_axes(geom, r_wb, inertia_inv, rotors, &axes)
+}
+
+/// [`jerk_model`] with each rotor's axis and its tilt derivative in B already known
+/// ([`Geometry::rotor_axis_and_dalpha_b`] of `rotors.alpha`), so a caller that needs them too
+/// evaluates sin and cos once.
+pub fn jerk_model_with_axes(
+    geom: &Geometry,
+    r_wb: &Mat3,
+    inertia_inv: &Mat3,
+    rotors: &RotorInputs,
+    axes: &[(Vec3, Vec3); N],
+) -> (JerkMatrix, Vec3, Vec3) {
     let mut a = JerkMatrix::zeros();
     let (mut f_b, mut tau_b) = (Vec3::zeros(), Vec3::zeros());
     let r_over_m = r_wb / geom.mass_kg;
     for i in 0..N {
-        let [f, t, df, dt] = wrench_column_and_dalpha(
-            geom,
-            i,
-            rotors.alpha[i],
-            rotors.lambda[i],
-            rotors.dlambda_dalpha[i],
-        );
+        let [f, t, df, dt] =
+            wrench_column_and_dalpha(geom, i, axes[i], rotors.lambda[i], rotors.dlambda_dalpha[i]);
         let w = rotors.omega_sq[i];
         f_b += f * w;
         tau_b += t * w;
@@ -111,12 +119,31 @@ pub fn jerk_drift(geom: &Geometry, r_wb: &Mat3, omega_b: &Vec3, f_b: &Vec3) -> V
     Vec6::new(lin.x, lin.y, lin.z, 0.0, 0.0, 0.0)
 }
 
+/// A A^T with every sum in nalgebra's order (k = 0..2n, starting from the first product), so
+/// the bits are those of `a * a.transpose()`. Only the lower triangle is summed (the products
+/// commute exactly), on plain arrays without bounds checks.
+fn gram(a: &JerkMatrix) -> nalgebra::Matrix6<f64> {
+    let cols: &[[f64; 6]; 2 * N] = &a.data.0;
+    let mut m = nalgebra::Matrix6::zeros();
+    for j in 0..6 {
+        for i in j..6 {
+            let mut s = cols[0][i] * cols[0][j];
+            for col in &cols[1..] {
+                s += col[i] * col[j];
+            }
+            m[(i, j)] = s;
+            m[(j, i)] = s;
+        }
+    }
+    m
+}
+
 /// Cholesky factor of A A^T + damping I, or an error when A has lost rank.
 fn damped_gram(
     a: &JerkMatrix,
     damping: f64,
 ) -> Result<nalgebra::Cholesky<f64, nalgebra::U6>, AllocError> {
-    let mut aat = a * a.transpose();
+    let mut aat = gram(a);
     for k in 0..6 {
         aat[(k, k)] += damping;
     }
@@ -337,6 +364,24 @@ mod tests {
             "{}",
             tilt_rate(0.005, 3270.0)
         );
+    }
+
+    #[test]
+    fn gram_has_the_bits_of_the_nalgebra_product() {
+        let g = thesis();
+        let inv = g.inertia.try_inverse().unwrap();
+        let r = *nalgebra::Rotation3::from_euler_angles(0.2, 0.1, -0.3).matrix();
+        let rotors = RotorInputs {
+            alpha: [0.3, -0.1, 0.0, -0.0, 0.1, -0.3],
+            omega_sq: [3000.0, 3500.0, 2800.0, 3300.0, 3100.0, 3600.0],
+            lambda: [1.0, 1.1, 1.0, 1.05, 1.0, 1.0],
+            dlambda_dalpha: [0.0, 0.2, 0.0, -0.1, 0.0, 0.0],
+        };
+        let (a, _) = normalise(&jerk_matrix(&g, &r, &inv, &rotors), &Vec12::zeros(), 3270.0);
+        let (mine, theirs) = (gram(&a), a * a.transpose());
+        for k in 0..36 {
+            assert_eq!(mine[k].to_bits(), theirs[k].to_bits(), "entry {k}");
+        }
     }
 
     #[test]

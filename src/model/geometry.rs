@@ -118,12 +118,22 @@ impl Geometry {
     ) -> (Vec3, Vec3) {
         let mut f = Vec3::zeros();
         let mut tau = Vec3::zeros();
-        for i in 0..self.rotor_count() {
+        // zipped slices: no bounds checks in the plant's innermost loop
+        let n = self.rotor_count();
+        assert!(
+            omega_sq.len() >= n && lambda.len() >= n,
+            "one value per rotor"
+        );
+        let per_rotor = self
+            .rotor_pos_b
+            .iter()
+            .zip(&self.spin)
+            .zip(lambda.iter().zip(omega_sq));
+        for (i, ((pos, spin), (lambda, w))) in per_rotor.enumerate() {
             let a = axis_b(i);
-            let thrust = a * (self.c_f * lambda[i] * omega_sq[i]);
+            let thrust = a * (self.c_f * lambda * w);
             f += thrust;
-            tau +=
-                self.rotor_pos_b[i].cross(&thrust) + a * (self.spin[i] * self.c_tau * omega_sq[i]);
+            tau += pos.cross(&thrust) + a * (spin * self.c_tau * w);
         }
         (f, tau)
     }

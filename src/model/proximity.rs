@@ -137,6 +137,19 @@ impl ProximityLaw {
 /// x^n for n >= 0 by repeated squaring (the exponent 2 K1 - 1 is only known at run time, and
 /// `powi` then falls back to a slow library loop).
 fn pow_int(x: f64, n: i32) -> f64 {
+    // The thesis K1 = 10 (n = 19 and n - 1 = 18) spelled out: the same products in the same
+    // order as the loop below (1.0 * x is exact), without its branches. The plant evaluates this
+    // for every rotor in every RK4 stage.
+    match n {
+        18 | 19 => {
+            let x2 = x * x;
+            let x4 = x2 * x2;
+            let x8 = x4 * x4;
+            let x16 = x8 * x8;
+            return if n == 19 { x * x2 * x16 } else { x2 * x16 };
+        }
+        _ => {}
+    }
     let (mut base, mut e, mut acc) = (x, n.max(0) as u32, 1.0);
     while e > 0 {
         if e & 1 == 1 {
@@ -276,6 +289,39 @@ mod tests {
                 assert!(
                     (fd - d).abs() < 1e-5,
                     "alpha {alpha} rotor {i}: {fd} vs {d}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn pow_int_fast_paths_have_the_bits_of_the_loop() {
+        fn by_loop(x: f64, n: u32) -> f64 {
+            let (mut base, mut e, mut acc) = (x, n, 1.0);
+            while e > 0 {
+                if e & 1 == 1 {
+                    acc *= base;
+                }
+                base *= base;
+                e >>= 1;
+            }
+            acc
+        }
+        for x in [
+            0.9999,
+            0.987_654_321,
+            0.5,
+            -0.75,
+            0.0,
+            -0.0,
+            1.0,
+            1.0 + 1e-12,
+        ] {
+            for n in [18, 19] {
+                assert_eq!(
+                    pow_int(x, n).to_bits(),
+                    by_loop(x, n as u32).to_bits(),
+                    "{x}^{n}"
                 );
             }
         }

@@ -273,10 +273,12 @@ impl Plant {
         let up = r_wb.row(2).transpose();
         for i in 0..N {
             let hub_z = s.p_w.z + up.dot(&self.geom.rotor_pos_b[i]);
-            let p = self.env.below[i].proximity(&self.law, hub_z, up.dot(&axes_b[i]));
-            height[i] = p.height_m;
             if self.proximity {
+                let p = self.env.below[i].proximity(&self.law, hub_z, up.dot(&axes_b[i]));
+                height[i] = p.height_m;
                 lambda[i] = p.lambda;
+            } else {
+                height[i] = self.env.below[i].height(hub_z);
             }
         }
         (lambda, height)
@@ -359,6 +361,13 @@ impl Plant {
         }
         // alpha moves linearly within the step, so the stage axes follow from one sin/cos per rotor.
         let sc0: [(f64, f64); N] = std::array::from_fn(|i| s0.alpha[i].sin_cos());
+        // At the start of the step delta = 0: sin(delta) = delta (keeps the sign of a zero
+        // rate), cos(delta) = 1, the same bits the series gives.
+        let axes_start: [Vec3; N] = std::array::from_fn(|i| {
+            let ((s, c), delta) = (sc0[i], a_rate[i] * dt * 0.0);
+            self.geom
+                .rotor_axis_from_sin_cos(i, s + c * delta, c - s * delta)
+        });
         let axes_at = |fraction: f64| -> [Vec3; N] {
             std::array::from_fn(|i| {
                 let (sa, ca) = shifted_sin_cos(sc0[i], a_rate[i] * dt * fraction);
@@ -366,7 +375,7 @@ impl Plant {
             })
         };
         let (axes_0, axes_half, axes_1) = (
-            self.acting_axes_b(&axes_at(0.0)),
+            self.acting_axes_b(&axes_start),
             self.acting_axes_b(&axes_at(0.5)),
             self.acting_axes_b(&axes_at(1.0)),
         );

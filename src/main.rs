@@ -140,6 +140,10 @@ enum Command {
         /// Number of vehicles in the fleet run.
         #[arg(long, default_value_t = 100)]
         fleet: usize,
+        /// Skip counting instructions per step (two short runs under valgrind's callgrind,
+        /// a few seconds; skipped with a note when valgrind is not installed).
+        #[arg(long)]
+        no_instructions: bool,
         /// Instead: run MAVLink swarms of these sizes (e.g. 25,50,100) in real time for
         /// --seconds each, with every telemetry stream received by a listener, and report
         /// whether each stays real time with full telemetry.
@@ -580,9 +584,18 @@ fn run(mut cli: Cli) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
             json,
             seconds,
             fleet,
+            no_instructions,
             ..
         } => {
-            let r = tiltsim::bench::run_bench(&config, seconds, fleet)?;
+            let mut r = tiltsim::bench::run_bench(&config, seconds, fleet)?;
+            let mut why_no_count = None;
+            if !no_instructions {
+                use tiltsim::bench::instructions::instructions_per_step;
+                match instructions_per_step(&cli.config, config.sim.physics_rate_hz) {
+                    Ok(n) => r.instructions_per_step = Some(n),
+                    Err(e) => why_no_count = Some(e),
+                }
+            }
             if json {
                 println!("{}", serde_json::to_string(&r)?);
             } else {
@@ -597,6 +610,15 @@ fn run(mut cli: Cli) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
                     r.fleet_size,
                     r.realtime_factor_100
                 );
+                match (r.instructions_per_step, why_no_count) {
+                    (Some(n), _) => println!(
+                        "instructions per step: {n:.0} (callgrind, steps {}..{} s of 1 vehicle, log included)",
+                        tiltsim::bench::instructions::SHORT_S,
+                        tiltsim::bench::instructions::LONG_S
+                    ),
+                    (None, Some(e)) => println!("instructions per step: not counted: {e}"),
+                    (None, None) => {}
+                }
             }
         }
     }

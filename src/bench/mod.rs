@@ -2,6 +2,7 @@
 //! factors for one and for many vehicles, with a flight log written at 100 Hz to memory; and
 //! ([`swarm`]) whether a swarm of SITL vehicles with full telemetry stays real time.
 
+pub mod instructions;
 pub mod swarm;
 
 use std::time::Instant;
@@ -28,6 +29,9 @@ pub struct BenchReport {
     pub control_rate_hz: u64,
     pub log_rate_hz: u64,
     pub simulated_seconds: f64,
+    /// Instructions per step counted by callgrind ([`instructions`]); `None` when not asked
+    /// for or valgrind is missing.
+    pub instructions_per_step: Option<f64>,
 }
 
 /// A vehicle flying a 4 m move over the default world's table, so the proximity code is exercised.
@@ -87,5 +91,6 @@ pub fn run_bench(
         control_rate_hz: config.sim.control_rate_hz,
         log_rate_hz: config.sim.log_rate_hz,
         simulated_seconds: seconds,
+        instructions_per_step: None,
     })
 }

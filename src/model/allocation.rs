@@ -119,31 +119,12 @@ pub fn jerk_drift(geom: &Geometry, r_wb: &Mat3, omega_b: &Vec3, f_b: &Vec3) -> V
     Vec6::new(lin.x, lin.y, lin.z, 0.0, 0.0, 0.0)
 }
 
-/// A A^T with every sum in nalgebra's order (k = 0..2n, starting from the first product), so
-/// the bits are those of `a * a.transpose()`. Only the lower triangle is summed (the products
-/// commute exactly), on plain arrays without bounds checks.
-fn gram(a: &JerkMatrix) -> nalgebra::Matrix6<f64> {
-    let cols: &[[f64; 6]; 2 * N] = &a.data.0;
-    let mut m = nalgebra::Matrix6::zeros();
-    for j in 0..6 {
-        for i in j..6 {
-            let mut s = cols[0][i] * cols[0][j];
-            for col in &cols[1..] {
-                s += col[i] * col[j];
-            }
-            m[(i, j)] = s;
-            m[(j, i)] = s;
-        }
-    }
-    m
-}
-
 /// Cholesky factor of A A^T + damping I, or an error when A has lost rank.
 fn damped_gram(
     a: &JerkMatrix,
     damping: f64,
 ) -> Result<nalgebra::Cholesky<f64, nalgebra::U6>, AllocError> {
-    let mut aat = gram(a);
+    let mut aat = a * a.transpose();
     for k in 0..6 {
         aat[(k, k)] += damping;
     }
@@ -364,24 +345,6 @@ mod tests {
             "{}",
             tilt_rate(0.005, 3270.0)
         );
-    }
-
-    #[test]
-    fn gram_has_the_bits_of_the_nalgebra_product() {
-        let g = thesis();
-        let inv = g.inertia.try_inverse().unwrap();
-        let r = *nalgebra::Rotation3::from_euler_angles(0.2, 0.1, -0.3).matrix();
-        let rotors = RotorInputs {
-            alpha: [0.3, -0.1, 0.0, -0.0, 0.1, -0.3],
-            omega_sq: [3000.0, 3500.0, 2800.0, 3300.0, 3100.0, 3600.0],
-            lambda: [1.0, 1.1, 1.0, 1.05, 1.0, 1.0],
-            dlambda_dalpha: [0.0, 0.2, 0.0, -0.1, 0.0, 0.0],
-        };
-        let (a, _) = normalise(&jerk_matrix(&g, &r, &inv, &rotors), &Vec12::zeros(), 3270.0);
-        let (mine, theirs) = (gram(&a), a * a.transpose());
-        for k in 0..36 {
-            assert_eq!(mine[k].to_bits(), theirs[k].to_bits(), "entry {k}");
-        }
     }
 
     #[test]

@@ -72,6 +72,7 @@ impl ProximityLaw {
     }
 
     /// (3.4)/(5.2)/(5.8) lambda for inclination cos(phi), sin(phi) >= 0, hub height h, coverage mu.
+    #[inline]
     pub fn lambda(&self, cos_phi: f64, sin_phi: f64, h: f64, mu: f64) -> f64 {
         if h <= 0.0 || mu <= 0.0 || cos_phi <= 0.0 {
             return 1.0;

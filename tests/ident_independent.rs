@@ -417,6 +417,10 @@ fn exact_expectation(case: &str) -> Option<Expectation> {
 }
 
 #[test]
+#[cfg_attr(
+    debug_assertions,
+    ignore = "long flights (every truth case, then identify): tools/test-all.sh runs it in release"
+)]
 fn every_case_gets_exactly_its_effects_and_ambiguities_over_a_world_file() {
     let root = std::env::temp_dir().join(format!("tiltsim-truth-{}", std::process::id()));
     let mut failures = Vec::new();

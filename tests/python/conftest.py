@@ -1,6 +1,7 @@
 """Fixtures for the real-client tests: a tiltsim SITL process on free loopback ports.
 
-The binary is target/release/tiltsim (tools/test-all.sh builds it). Each test gets its own
+The binary is $TILTSIM_BIN, else release/tiltsim in $CARGO_TARGET_DIR or target/
+(tools/test-all.sh sets TILTSIM_BIN to the binary its `cargo test --release` built). Each test gets its own
 SITL with its own ports, so tests never collide with each other or with a running `tiltsim run`.
 """
 import os
@@ -17,7 +18,10 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
-BINARY = ROOT / "target" / "release" / "tiltsim"
+BINARY = Path(
+    os.environ.get("TILTSIM_BIN")
+    or Path(os.environ.get("CARGO_TARGET_DIR") or ROOT / "target") / "release" / "tiltsim"
+)
 HOME_LAT, HOME_LON, HOME_ALT = 47.397742, 8.545594, 488.0
 M_PER_DEG = 6_371_000.0 * 3.141592653589793 / 180.0
 

@@ -23,6 +23,22 @@ pub struct PlantState {
     pub landed: bool,
 }
 
+impl PlantState {
+    /// Every component finite. Folded without short-circuit so that the check, made after
+    /// every step, compiles to straight-line code instead of 26 data-dependent branches.
+    pub fn is_finite(&self) -> bool {
+        fn all(xs: &[f64]) -> bool {
+            xs.iter().fold(true, |ok, x| ok & x.is_finite())
+        }
+        all(self.p_w.as_slice())
+            & all(self.v_w.as_slice())
+            & all(self.q_wb.coords.as_slice())
+            & all(self.omega_b.as_slice())
+            & all(&self.omega_sq)
+            & all(&self.alpha)
+    }
+}
+
 /// Time derivative of [`PlantState`] (the flags excluded).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Derivative {

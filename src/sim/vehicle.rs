@@ -348,17 +348,7 @@ impl SimVehicle {
     }
 
     fn state_is_finite(&self) -> bool {
-        let s = &self.plant.state;
-        s.p_w
-            .iter()
-            .chain(s.v_w.iter())
-            .chain(s.omega_b.iter())
-            .all(|x| x.is_finite())
-            && s.q_wb.coords.iter().all(|x| x.is_finite())
-            && s.omega_sq
-                .iter()
-                .chain(s.alpha.iter())
-                .all(|x| x.is_finite())
+        self.plant.state.is_finite()
     }
 
     /// Steps until sim time reaches `t`.

@@ -95,9 +95,9 @@ pub fn jerk_model_with_axes(
     let mut a = JerkMatrix::zeros();
     let (mut f_b, mut tau_b) = (Vec3::zeros(), Vec3::zeros());
     let r_over_m = r_wb / geom.mass_kg;
-    for i in 0..N {
+    for (i, &axis) in axes.iter().enumerate() {
         let [f, t, df, dt] =
-            wrench_column_and_dalpha(geom, i, axes[i], rotors.lambda[i], rotors.dlambda_dalpha[i]);
+            wrench_column_and_dalpha(geom, i, axis, rotors.lambda[i], rotors.dlambda_dalpha[i]);
         let w = rotors.omega_sq[i];
         f_b += f * w;
         tau_b += t * w;

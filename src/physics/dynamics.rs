@@ -79,6 +79,8 @@ pub fn rigid_body_derivative(
 }
 
 /// s + k * d (one RK4 stage), without renormalising the quaternion.
+// Inlined, like rk4_combine: the 200-byte state went through memcpy on every RK4 stage.
+#[inline(always)]
 pub fn advance(s: &PlantState, d: &Derivative, k: f64) -> PlantState {
     let q = s.q_wb.quaternion() + d.q_dot * k;
     let mut out = *s;
@@ -94,6 +96,7 @@ pub fn advance(s: &PlantState, d: &Derivative, k: f64) -> PlantState {
 }
 
 /// The RK4 combination (k1 + 2 k2 + 2 k3 + k4) / 6.
+#[inline(always)]
 pub fn rk4_combine(k: [&Derivative; 4]) -> Derivative {
     let c =
         |f: &dyn Fn(&Derivative) -> Vec3| (f(k[0]) + f(k[1]) * 2.0 + f(k[2]) * 2.0 + f(k[3])) / 6.0;

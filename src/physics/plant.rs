@@ -289,6 +289,9 @@ impl Plant {
     }
 
     /// x_dot = f(x, u) with the rotor axes in B given (they depend only on alpha).
+    // Inlined into its five call sites: returned by value, the 300-byte evaluation went
+    // through memcpy each time.
+    #[inline(always)]
     fn evaluate(
         &self,
         s: &PlantState,

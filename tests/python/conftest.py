@@ -20,7 +20,7 @@ from pymavlink import mavutil  # noqa: E402
 ROOT = Path(__file__).resolve().parents[2]
 BINARY = Path(
     os.environ.get("TILTSIM_BIN")
-    or Path(os.environ.get("CARGO_TARGET_DIR") or ROOT / "target") / "release" / "tiltsim"
+    or Path(os.environ.get("CARGO_TARGET_DIR") or ROOT / "target").resolve() / "release" / "tiltsim"
 )
 HOME_LAT, HOME_LON, HOME_ALT = 47.397742, 8.545594, 488.0
 M_PER_DEG = 6_371_000.0 * 3.141592653589793 / 180.0

@@ -48,11 +48,10 @@ pub fn wrench_matrix(geom: &Geometry, alpha: &[f64], lambda: &[f64]) -> DMatrix<
 fn wrench_column_and_dalpha(
     geom: &Geometry,
     i: usize,
-    alpha: f64,
+    (a, da): (Vec3, Vec3),
     lambda: f64,
     dlambda: f64,
 ) -> [Vec3; 4] {
-    let (a, da) = geom.rotor_axis_and_dalpha_b(i, alpha);
     let o = &geom.rotor_pos_b[i];
     let k = geom.spin[i] * geom.c_tau;
     let f = a * (geom.c_f * lambda);
@@ -79,17 +78,26 @@ pub fn jerk_model(
     inertia_inv: &Mat3,
     rotors: &RotorInputs,
 ) -> (JerkMatrix, Vec3, Vec3) {
+    let axes = std::array::from_fn(|i| geom.rotor_axis_and_dalpha_b(i, rotors.alpha[i]));
+    jerk_model_with_axes(geom, r_wb, inertia_inv, rotors, &axes)
+}
+
+/// [`jerk_model`] with each rotor's axis and its tilt derivative in B already known
+/// ([`Geometry::rotor_axis_and_dalpha_b`] of `rotors.alpha`), so a caller that needs them too
+/// evaluates sin and cos once.
+pub fn jerk_model_with_axes(
+    geom: &Geometry,
+    r_wb: &Mat3,
+    inertia_inv: &Mat3,
+    rotors: &RotorInputs,
+    axes: &[(Vec3, Vec3); N],
+) -> (JerkMatrix, Vec3, Vec3) {
     let mut a = JerkMatrix::zeros();
     let (mut f_b, mut tau_b) = (Vec3::zeros(), Vec3::zeros());
     let r_over_m = r_wb / geom.mass_kg;
-    for i in 0..N {
-        let [f, t, df, dt] = wrench_column_and_dalpha(
-            geom,
-            i,
-            rotors.alpha[i],
-            rotors.lambda[i],
-            rotors.dlambda_dalpha[i],
-        );
+    for (i, &axis) in axes.iter().enumerate() {
+        let [f, t, df, dt] =
+            wrench_column_and_dalpha(geom, i, axis, rotors.lambda[i], rotors.dlambda_dalpha[i]);
         let w = rotors.omega_sq[i];
         f_b += f * w;
         tau_b += t * w;

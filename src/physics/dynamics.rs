@@ -23,6 +23,22 @@ pub struct PlantState {
     pub landed: bool,
 }
 
+impl PlantState {
+    /// Every component finite. Folded without short-circuit so that the check, made after
+    /// every step, compiles to straight-line code instead of 26 data-dependent branches.
+    pub fn is_finite(&self) -> bool {
+        fn all(xs: &[f64]) -> bool {
+            xs.iter().fold(true, |ok, x| ok & x.is_finite())
+        }
+        all(self.p_w.as_slice())
+            & all(self.v_w.as_slice())
+            & all(self.q_wb.coords.as_slice())
+            & all(self.omega_b.as_slice())
+            & all(&self.omega_sq)
+            & all(&self.alpha)
+    }
+}
+
 /// Time derivative of [`PlantState`] (the flags excluded).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Derivative {
@@ -63,6 +79,8 @@ pub fn rigid_body_derivative(
 }
 
 /// s + k * d (one RK4 stage), without renormalising the quaternion.
+// Inlined, like rk4_combine: the 200-byte state went through memcpy on every RK4 stage.
+#[inline(always)]
 pub fn advance(s: &PlantState, d: &Derivative, k: f64) -> PlantState {
     let q = s.q_wb.quaternion() + d.q_dot * k;
     let mut out = *s;
@@ -78,6 +96,7 @@ pub fn advance(s: &PlantState, d: &Derivative, k: f64) -> PlantState {
 }
 
 /// The RK4 combination (k1 + 2 k2 + 2 k3 + k4) / 6.
+#[inline(always)]
 pub fn rk4_combine(k: [&Derivative; 4]) -> Derivative {
     let c =
         |f: &dyn Fn(&Derivative) -> Vec3| (f(k[0]) + f(k[1]) * 2.0 + f(k[2]) * 2.0 + f(k[3])) / 6.0;

@@ -441,6 +441,9 @@ impl VehicleLoop {
                 tracing::warn!("no flight.mcap in {}: {e}", dir.display());
             }
         }
+        if let Some(live) = self.live.take() {
+            live.stop();
+        }
         self.senders.clear();
         RunStats {
             sim_time_s: self.runner.time().as_secs_f64(),

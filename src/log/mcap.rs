@@ -155,8 +155,7 @@ const ROTORS_SCHEMA: &str = r#"{"type":"object","properties":{
 
 const VEHICLE_SCHEMA: &str = r#"{"type":"object","properties":{
 "power_w":{"type":"number"},"energy_j":{"type":"number"},
-"position_error_m":{"type":"number"},"attitude_error_rad":{"type":"number"},
-"phase":{"type":"string"}}}"#;
+"position_error_m":{"type":"number"},"attitude_error_rad":{"type":"number"}}}"#;
 
 fn json_channel(
     ctx: &Arc<Context>,
